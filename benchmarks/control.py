@@ -23,14 +23,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mimetic_control.config import load_config
+from mimetic_control.wbc import build_wbc, set_posture, solve_wbc
+from mimetic_robot import model as robot_model
+from mimetic_robot import motions
+from mimetic_scenarios.runner import run_scenario
+from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 
 TARGETS = {"wbc_solve_ms.median": 0.3, "wbc_solve_ms.p99": 1.0, "rtf": 10.0}
 
 
 def _wbc_times(self_collision: bool, n: int, seed: int = 0) -> np.ndarray:
-    from mimetic_control.config import load_config
-    from mimetic_control.wbc import build_wbc, set_posture, solve_wbc
-    from mimetic_robot import motions
 
     cfg = load_config()
     prob = build_wbc(cfg, self_collision=self_collision)
@@ -50,7 +53,6 @@ def _wbc_times(self_collision: bool, n: int, seed: int = 0) -> np.ndarray:
 
 def _mj_step_us(n: int) -> float:
     import mujoco
-    from mimetic_robot import model as robot_model
 
     m, d = robot_model.load_mujoco()
     for _ in range(200):
@@ -65,8 +67,6 @@ def _mj_step_us(n: int) -> float:
 
 
 def _loop(duration: float) -> dict:
-    from mimetic_scenarios.runner import run_scenario
-    from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 
     path = resolve_scenario_path("kick_left")
     res = run_scenario(load_scenario(path), 0, duration=duration)

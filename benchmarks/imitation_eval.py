@@ -1,6 +1,6 @@
 """Held-out check of the imitation space on people it was never tuned on (PRECOG strikes).
 
-The imitation settings of :class:`mimetic.imitation.ImitationConfig` (arm swing, variance
+The imitation settings of :class:`mimetic_scenarios.imitation.ImitationConfig` (arm swing, variance
 floor) were chosen while looking at the Bandai punch / kick clips and SBU clips. This script
 checks them on a dataset that played no part in that choice: every PRECOG punch and kick
 segment (12 subjects; per-frame labels, retargeted with placo IK, resampled to the 30 ms
@@ -23,6 +23,11 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from mimetic_scenarios.imitation import ImitationConfig, train_imitation_space
+
+from mimetic.datasets.dataset import load_dataset
+from mimetic.paths import dataset_dir
+from mimetic.symbols.recognition import StepwiseRecogniser
 
 FAMILY = {"right_punch": "punch", "left_punch": "punch", "front_right_kick": "kick",
           "front_left_kick": "kick", "side_right_kick": "kick", "side_left_kick": "kick"}
@@ -37,9 +42,6 @@ def _resample(q: np.ndarray, dt_src: float, dt: float) -> np.ndarray:
 
 def evaluate(data: Path) -> dict:
     """Family accuracy of PRECOG punch / kick segments in the imitation space."""
-    from mimetic.dataset import load_dataset
-    from mimetic.imitation import ImitationConfig, train_imitation_space
-    from mimetic.recognition import StepwiseRecogniser
 
     cfg = ImitationConfig()
     space = train_imitation_space(cfg)
@@ -72,7 +74,6 @@ def evaluate(data: Path) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """Print (and optionally write) the held-out family accuracies."""
-    from mimetic.paths import dataset_dir
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", default=None, help="write the results here")

@@ -28,6 +28,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mimetic_robot import model as M
+from mimetic_robot.filtering import KalmanConfig, body_scale, design_filterpy, filter_positions
+from mimetic_robot.retarget import OnlineRetargeter, Retargeter
+
+from mimetic.errors import MimeticError
+from mimetic.mocap.registry import load_motion
+from mimetic.paths import dataset_dir
 
 __all__ = ["main", "synthetic_clip"]
 
@@ -38,8 +45,6 @@ TARGET_MS = 3.0
 def synthetic_clip(n_frames: int, *, seed: int = 0, noise: float = 0.02,
                    scale: float = 3.5) -> tuple[np.ndarray, np.ndarray, float]:  # fmt: skip
     """A person-sized noisy skeleton clip: (positions (T, 12, 3) [m], valid (T, 12), dt [s])."""
-    from mimetic_robot import model as M
-    from mimetic_robot.retarget import Retargeter
 
     rng = np.random.default_rng(seed)
     lo, hi = M.joint_limits()
@@ -59,7 +64,6 @@ def synthetic_clip(n_frames: int, *, seed: int = 0, noise: float = 0.02,
 
 def _kalman_compare(P: np.ndarray, valid: np.ndarray, dt: float) -> dict[str, float]:
     from filterpy.kalman import rts_smoother
-    from mimetic_robot.filtering import KalmanConfig, design_filterpy, filter_positions
 
     cfg = KalmanConfig(gate=0.0, bone_tolerance=0.0, scale_to_body=False)
     t0 = time.perf_counter()
@@ -88,10 +92,7 @@ def _kalman_compare(P: np.ndarray, valid: np.ndarray, dt: float) -> dict[str, fl
 
 
 def _datasets(quick: bool) -> dict[str, dict[str, object]]:
-    from mimetic_robot.retarget import Retargeter
 
-    from mimetic.errors import MimeticError
-    from mimetic.paths import dataset_dir
 
     picks = {
         "bandai_namco_motion_1": ("data", "*.bvh"),
@@ -110,7 +111,6 @@ def _datasets(quick: bool) -> dict[str, dict[str, object]]:
         if not files:
             out[name] = {"skipped": "no files"}
             continue
-        from mimetic.mocap.registry import load_motion
 
         frames, secs, quals = 0, 0.0, []
         for f in files:
@@ -130,8 +130,6 @@ def _datasets(quick: bool) -> dict[str, dict[str, object]]:
 
 def main(args: argparse.Namespace) -> int:
     """Run the benchmark, print a summary, optionally write JSON (``args.json_out``)."""
-    from mimetic_robot.filtering import body_scale
-    from mimetic_robot.retarget import OnlineRetargeter, Retargeter
 
     quick = bool(getattr(args, "quick", False))
     n = 300 if quick else 1500

@@ -32,6 +32,12 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
+from mimetic_robot.retarget import FLAG_BRIDGED, FLAG_CLAMPED, FLAG_OUTLIER, Retargeter
+
+from mimetic.errors import MimeticError
+from mimetic.mocap.pairs import read_pair_list
+from mimetic.mocap.registry import load_motion
+from mimetic.paths import dataset_dir
 
 __all__ = ["main", "evaluate"]
 
@@ -40,9 +46,6 @@ DATASETS = ("bandai", "sbu", "sbu_raw", "precog")
 
 def _motions(name: str) -> Iterator[tuple[str, object]]:
     """Yield ``(label, SkeletonMotion or Exception)`` for every motion of a dataset."""
-    from mimetic.mocap.pairs import read_pair_list
-    from mimetic.mocap.registry import load_motion
-    from mimetic.paths import dataset_dir
 
     if name == "bandai":
         for f in sorted((dataset_dir("bandai_namco_motion_1") / "data").glob("*.bvh")):
@@ -76,9 +79,7 @@ def _try(fn, *a, **k):
 def evaluate(names: Sequence[str] = DATASETS, *, limit: int | None = None,
              verbose: bool = False) -> dict[str, dict[str, object]]:  # fmt: skip
     """Retarget the datasets; returns per-dataset statistics (see the module docstring)."""
-    from mimetic_robot.retarget import FLAG_BRIDGED, FLAG_CLAMPED, FLAG_OUTLIER, Retargeter
 
-    from mimetic.errors import MimeticError
 
     rt = Retargeter()
     table: dict[str, dict[str, object]] = {}

@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -71,8 +70,6 @@ __all__ = [
     "canonical_arrays",
     "quality_stats",
     "result_from_arrays",
-    "save_retargeted",
-    "load_retargeted",
 ]
 
 FLAG_BRIDGED: int = 1
@@ -859,17 +856,3 @@ def result_from_arrays(
         label_names=dict(label_names or {}), joint_names=tuple(robot_model.JOINT_NAMES),
         meta={"format_version": 1, **dict(meta)}, positions=arrays.get("positions"),
     )  # fmt: skip
-
-
-def save_retargeted(result: RetargetResult, path: str | Path) -> Path:
-    """Write a retargeted ``.npz`` (:func:`mimetic_robot.retarget_io.save_retargeted`)."""
-    from mimetic_robot.retarget_io import save_retargeted as _save
-
-    return _save(result, path)
-
-
-def load_retargeted(path: str | Path) -> RetargetResult:
-    """Read and validate a retargeted ``.npz`` (:func:`.retarget_io.load_retargeted`)."""
-    from mimetic_robot.retarget_io import load_retargeted as _load
-
-    return _load(path)

@@ -21,8 +21,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from mimetic_robot.ghost import render_video
+from mimetic_robot.retarget import Retargeter, quality_stats
+from mimetic_robot.retarget_io import save_retargeted
 
 from mimetic.errors import DataFormatError
+from mimetic.mocap.pairs import iter_pairs
+from mimetic.mocap.registry import load_motion
 
 if TYPE_CHECKING:  # pragma: no cover
     from mimetic_robot.retarget import Retargeter, RetargetResult
@@ -58,7 +63,6 @@ def is_pair_list(path: str | Path) -> bool:
 
 
 def _print_stats(tag: str, results: list[RetargetResult], seconds: float) -> None:
-    from mimetic_robot.retarget import quality_stats
 
     q = np.concatenate([r.quality for r in results]) if results else np.zeros(0)
     f = np.concatenate([r.flags for r in results]) if results else np.zeros(0, int)
@@ -80,9 +84,7 @@ def retarget_file(
     retargeter: Retargeter | None = None,
 ) -> list[RetargetResult]:
     """Retarget one motion file -> list of :class:`RetargetResult` (two for SBU raw text)."""
-    from mimetic_robot.retarget import Retargeter
 
-    from mimetic.mocap.registry import load_motion
 
     rt = retargeter or Retargeter()
     opts = {} if person is None else {"person": int(person)}
@@ -109,10 +111,7 @@ def retarget_pair_list(
     Returns:
         the results, actor then reactor of each pair.
     """
-    from mimetic_robot.retarget import Retargeter
-    from mimetic_robot.retarget_io import save_retargeted
 
-    from mimetic.mocap.pairs import iter_pairs
 
     rt = retargeter or Retargeter()
     out = Path(out_dir)
@@ -133,8 +132,6 @@ def main(args: argparse.Namespace) -> int:
     """Run ``mimetic retarget`` (see the module docstring)."""
     if args.video:  # before MuJoCo is first imported: offscreen rendering without a display
         os.environ.setdefault("MUJOCO_GL", "egl")
-    from mimetic_robot.retarget import Retargeter
-    from mimetic_robot.retarget_io import save_retargeted
 
     src = Path(args.input)
     if not src.exists():
@@ -163,7 +160,6 @@ def main(args: argparse.Namespace) -> int:
         save_retargeted(res, p)
     _print_stats(f"{src} -> {', '.join(str(p) for p in paths)}", results, elapsed)
     if args.video:
-        from mimetic_robot.ghost import render_video
 
         t1 = time.perf_counter()
         n = render_video(results[0], args.video)

@@ -37,6 +37,7 @@ import numpy as np
 from mimetic_robot import model as robot_model
 from mimetic_robot.retarget import LIMBS, RetargetResult
 
+from mimetic.datasets.dataset import SequenceDataset
 from mimetic.errors import DataFormatError, ModelFileError
 
 __all__ = ["FORMAT_VERSION", "save_retargeted", "load_retargeted", "to_sequence_dataset"]
@@ -213,7 +214,7 @@ def to_sequence_dataset(
     min_frames: int = 2,
     joint_names: Sequence[str] | None = None,
 ):
-    """Labelled segments of retargeted motions as a :class:`mimetic.dataset.SequenceDataset`.
+    """Labelled segments of retargeted motions as a :class:`mimetic.datasets.dataset.SequenceDataset`.
 
     Every maximal run of frames with one label ``>= 0`` (not in ``skip_labels``) and at least
     ``min_frames`` frames becomes a sequence of joint angles (T_i, 20) [rad]; its label is the
@@ -230,7 +231,6 @@ def to_sequence_dataset(
         DataFormatError: no labelled segment, frame periods that differ, or a joint order that
             is not ``joint_names``.
     """
-    from mimetic.dataset import SequenceDataset
 
     expect = tuple(joint_names or robot_model.JOINT_NAMES)
     loaded = [_as_result(it) for it in items]

@@ -17,6 +17,9 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from mimetic_scenarios.runner import run_scenario
+from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
+
 SINGLE_SUPPORT = ("kick_left", "kick_right", "leg_guard")
 DEFAULT = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kick_left",
            "kick_right", "step_back", "idle_sway", "switch_storm", "stand")
@@ -40,8 +43,6 @@ def check_targets(name: str, m: dict[str, Any]) -> list[str]:
 
 
 def _one(job: tuple[str, int, float | None]) -> dict[str, Any]:
-    from mimetic_scenarios.runner import run_scenario
-    from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 
     name, seed, duration = job
     path = resolve_scenario_path(name)

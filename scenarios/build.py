@@ -11,7 +11,10 @@ from mimetic_control.loop import Push
 from mimetic_control.reference import ConstantReference, ReferenceSource, Segment, SegmentReference
 from mimetic_robot import model as robot_model
 from mimetic_robot import motions
+from mimetic_scenarios.imitation import ImitationConfig, open_imitation
 from mimetic_scenarios.schema import ReferenceSpec, ScenarioSpec
+
+from mimetic.errors import ConfigError
 
 
 def _demo_segment(spec: ReferenceSpec, name: str, rng: np.random.Generator, start: float,
@@ -68,7 +71,7 @@ def make_reference(spec: ReferenceSpec, seed: int) -> ReferenceSource:
 
 
 def make_imitation(spec: ScenarioSpec, seed: int, *, source: str | None = None) -> Any:
-    """The ``imitate`` reference of a scenario (a :class:`mimetic.imitation.ImitationSession`).
+    """The ``imitate`` reference of a scenario (a :class:`mimetic_scenarios.imitation.ImitationSession`).
 
     Args:
         spec: a scenario whose reference kind is ``imitate``.
@@ -79,8 +82,6 @@ def make_imitation(spec: ScenarioSpec, seed: int, *, source: str | None = None) 
     Raises:
         ConfigError: not an imitate scenario. DataNotFoundError: the file is missing.
     """
-    from mimetic.errors import ConfigError
-    from mimetic.imitation import ImitationConfig, open_imitation
 
     im = spec.imitate
     if spec.reference.kind != "imitate" or im is None:

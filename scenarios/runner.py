@@ -20,6 +20,17 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from mimetic_control.loop import NAMED_DIRECTIONS, Push, run_closed_loop
+from mimetic_control.metrics import write_json
+from mimetic_control.reference import ConstantReference
+from mimetic_control.render import PassiveViewer, VideoRecorder
+from mimetic_robot import model as robot_model
+from mimetic_scenarios.build import controller_config, make_imitation, make_pushes, make_reference
+from mimetic_scenarios.imitation_video import GhostVideoRecorder
+from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
+
+from mimetic.config import to_dict
+
 if TYPE_CHECKING:
     from mimetic_control.config import ControllerConfig
     from mimetic_control.loop import RunResult
@@ -35,15 +46,12 @@ def run_scenario(spec: ScenarioSpec, seed: int, *, duration: float | None = None
     built and closed here if None); its metrics gain ``recognised_symbol``, ``performed`` and
     ``imitation`` (the summary), and ``res.imitation`` is the reference (timeline).
     """
-    from mimetic_control.loop import run_closed_loop
-    from mimetic_scenarios.build import controller_config, make_pushes, make_reference
 
     cfg = controller_config(spec, scenario_path) if cfg is None else cfg
     own = None
     dur = spec.duration_s
     if spec.reference.kind == "imitate":
         if session is None:
-            from mimetic_scenarios.build import make_imitation
 
             session = own = make_imitation(spec, seed)
         ref = session.reference
@@ -74,9 +82,6 @@ def survives_push(cfg: ControllerConfig, direction: tuple[float, float, float],
                   impulse: float, *, push_time: float = 1.0, duration: float = 0.1,
                   settle_s: float = 2.0) -> bool:
     """True if the standing robot survives one trunk push (no fall within ``settle_s``)."""
-    from mimetic_control.loop import Push, run_closed_loop
-    from mimetic_control.reference import ConstantReference
-    from mimetic_robot import model as robot_model
 
     push = Push(time=push_time, direction=direction, impulse=impulse, duration=duration)
     res = run_closed_loop(cfg, ConstantReference(robot_model.STAND_POSE),
@@ -86,7 +91,6 @@ def survives_push(cfg: ControllerConfig, direction: tuple[float, float, float],
 
 def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec) -> dict[str, float]:
     """Largest survived impulse [N s] per direction, by bisection in [0, max_impulse]."""
-    from mimetic_control.loop import NAMED_DIRECTIONS
 
     out = {}
     for name in sweep.directions:
@@ -112,10 +116,6 @@ def main(args: argparse.Namespace) -> int:
     if (args.video or getattr(args, "viewer", False)) and "MUJOCO_GL" not in os.environ:
         os.environ["MUJOCO_GL"] = "glfw" if args.viewer and not args.video else "egl"
     import yaml
-    from mimetic_control.metrics import write_json
-    from mimetic_control.validation import to_dict
-    from mimetic_scenarios.build import controller_config
-    from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 
     path = resolve_scenario_path(args.scenario)
     spec = load_scenario(path)
@@ -143,21 +143,17 @@ def main(args: argparse.Namespace) -> int:
     callbacks = []
     video = viewer = session = None
     if spec.reference.kind == "imitate":
-        from mimetic_scenarios.build import make_imitation
 
         session = make_imitation(spec, args.seed, source=getattr(args, "source", None))
     if args.video and session is not None:
-        from mimetic.imitation_video import GhostVideoRecorder
 
         video = GhostVideoRecorder(args.video, session.reference)  # person's ghost beside
         callbacks.append(video)
     elif args.video:
-        from mimetic_control.render import VideoRecorder
 
         video = VideoRecorder(args.video)
         callbacks.append(video)
     if args.viewer:
-        from mimetic_control.render import PassiveViewer
 
         viewer = PassiveViewer()
         callbacks.append(viewer)

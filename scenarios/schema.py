@@ -1,4 +1,4 @@
-"""Scenario YAML schema (validated like the controller config: mimetic_control.validation).
+"""Scenario YAML schema (validated like the controller config: mimetic.config).
 
 Example::
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mimetic_control.validation import field, load
+from mimetic.config import field, load
 
 DIRECTION_NAMES = ("forward", "backward", "left", "right")
 PATTERN_NAMES = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kick_left",
@@ -112,7 +112,7 @@ class ImitateStreamSpec:
 
 @dataclass(frozen=True)
 class ImitateSpec:
-    """The ``imitate`` reference (:mod:`mimetic.imitation`): whom the robot imitates and how.
+    """The ``imitate`` reference (:mod:`mimetic_scenarios.imitation`): whom the robot imitates and how.
 
     ``source`` is a motion file, absolute or relative to ``$MIMETIC_DATA``; ``stream`` the
     live stream instead (exactly one of the two). A file run lasts the clip plus ``tail_s``

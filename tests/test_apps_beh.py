@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mimetic.datasets.beh import parse_beh, read_beh
 from mimetic.errors import DataFormatError, DataNotFoundError
-from mimetic.formats.beh import parse_beh, read_beh
 
 
 def _beh(poses: np.ndarray, *, dof: int | None = None, n: int | None = None,

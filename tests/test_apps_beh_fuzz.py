@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from mimetic.datasets.beh import BehMotion, parse_beh
 from mimetic.errors import DataFormatError
-from mimetic.formats.beh import BehMotion, parse_beh
 
 _SETTINGS = settings(max_examples=150, deadline=None,
                      suppress_health_check=[HealthCheck.too_slow])

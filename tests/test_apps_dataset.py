@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mimetic.dataset import (
+from mimetic.datasets.dataset import (
     SequenceDataset,
     load_dataset,
     register_loader,

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mimetic.plotting import ellipse_params, plot_space, plot_timeline
+from mimetic.plotting.space import ellipse_params, plot_space, plot_timeline
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -23,9 +23,9 @@ def test_ellipse_params() -> None:
 
 def test_demo_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from mimetic_robot.motions import PATTERN_NAMES
+    from mimetic_scenarios.demo import main
 
-    from mimetic.demo import main
-    from mimetic.space import ProtoSymbolSpace
+    from mimetic.symbols.space import ProtoSymbolSpace
 
     out = tmp_path / "run"
     assert main(argparse.Namespace(out=str(out), seed=3)) == 0
@@ -49,8 +49,8 @@ def test_demo_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 
 def test_plot_space_and_timeline(tmp_path: Path) -> None:
-    from mimetic.recognition import SparsenessCompensation, StepwiseRecogniser
-    from mimetic.space import ProtoSymbolSpace
+    from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
+    from mimetic.symbols.space import ProtoSymbolSpace
 
     rng = np.random.default_rng(0)
     t = np.linspace(0, 1, 30)[:, None]
@@ -70,7 +70,7 @@ def test_plot_space_and_timeline(tmp_path: Path) -> None:
 
 
 def test_plot_cli_trains_on_data(tmp_path: Path) -> None:
-    from mimetic.plotting import main
+    from mimetic.cli.commands import plot_space_main as main
 
     rng = np.random.default_rng(1)
     t = np.linspace(0, 1, 25)[:, None]
@@ -88,8 +88,8 @@ def test_plot_cli_trains_on_data(tmp_path: Path) -> None:
 
 
 def test_plot_cli_from_saved_space_without_stream(tmp_path: Path) -> None:
-    from mimetic.plotting import main
-    from mimetic.space import ProtoSymbolSpace
+    from mimetic.cli.commands import plot_space_main as main
+    from mimetic.symbols.space import ProtoSymbolSpace
 
     rng = np.random.default_rng(2)
     data = {f"s{k}": [rng.normal(size=(20, 3)) + k for _ in range(3)] for k in range(3)}

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mimetic.dataset import SequenceDataset, load_dataset
+from mimetic.cli.commands import eval_symbols_main as main
+from mimetic.datasets.dataset import SequenceDataset, load_dataset
 from mimetic.errors import ConfigError
-from mimetic.evaluation import (
+from mimetic.evaluation.symbols import (
     evaluate_symbols,
-    main,
     parse_perturb,
     resample,
     time_normalised_mean,
@@ -86,13 +86,14 @@ def test_synthetic_dataset_is_recognised_perfectly() -> None:
 
 
 def test_fast_loo_equals_refitting_every_symbol() -> None:
-    from mimetic.hmm import HMMBank, LeftRightHMM
+    from mimetic.symbols.hmm import LeftRightHMM
+    from mimetic.symbols.hmm_bank import HMMBank
 
     ds = synthetic(n_per=3, seed=5)
     # make it hard enough that some folds can err: heavy perturbation
     pert = parse_perturb("0.3,0.8")
     r = evaluate_symbols(ds, n_states=4, perturb=pert, seed=1)
-    from mimetic.evaluation import perturb_sequence
+    from mimetic.evaluation.symbols import perturb_sequence
 
     classes = list(ds.classes)
     conf = np.zeros((3, 3), dtype=int)
@@ -106,8 +107,8 @@ def test_fast_loo_equals_refitting_every_symbol() -> None:
 
 
 def test_window_scores_match_the_stepwise_recogniser() -> None:
-    from mimetic.recognition import StepwiseRecogniser
-    from mimetic.space import ProtoSymbolSpace
+    from mimetic.symbols.recognition import StepwiseRecogniser
+    from mimetic.symbols.space import ProtoSymbolSpace
 
     ds = synthetic(n_per=3)
     space = ProtoSymbolSpace.fit(ds.by_label(), dt=ds.dt, n_states=5,

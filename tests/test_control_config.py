@@ -10,8 +10,8 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mimetic_control.config import DEFAULT_CONFIG_PATH, ControllerConfig, load_config, parse_config
-from mimetic_control.validation import JOINT_NAMES, to_dict
 
+from mimetic.config import JOINT_NAMES, to_dict
 from mimetic.errors import ConfigError
 
 TEXT = DEFAULT_CONFIG_PATH.read_text(encoding="utf-8")

@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import mimetic.evaluation as ev
+import mimetic.cli.commands as commands
+import mimetic.evaluation.symbols as ev
 from mimetic.cli import build_parser
-from mimetic.dataset import SequenceDataset
-from mimetic.evaluation import auto_states, evaluate_symbols, format_report
+from mimetic.datasets.dataset import SequenceDataset
+from mimetic.evaluation.symbols import auto_states, evaluate_symbols, format_report
 
 
 def multi_subject(n_subjects: int = 3, per: int = 2, seed: int = 0) -> SequenceDataset:
@@ -117,8 +118,8 @@ def test_cli_options_reach_loader_and_evaluation(tmp_path: Path,
         seen.update(options)
         return ds
 
-    monkeypatch.setattr(ev, "load_dataset", fake_load)
-    assert ev.main(args) == 0
+    monkeypatch.setattr(commands, "load_dataset", fake_load)
+    assert commands.eval_symbols_main(args) == 0
     assert seen == {"cache": False, "roles": "split", "min_frames": 8}
     r = json.loads((tmp_path / "r.json").read_text())
     assert r["n_iter"] == 4 and r["n_states"] == 3 and len(r["per_fold"]) == 3
@@ -127,4 +128,4 @@ def test_cli_options_reach_loader_and_evaluation(tmp_path: Path,
     old = argparse.Namespace(data=str(tmp_path), json_out=None, cv="sequence", states=3,
                              window_frames=6, perturb=None, seed=0)
     seen.clear()
-    assert ev.main(old) == 0 and seen == {"cache": True}
+    assert commands.eval_symbols_main(old) == 0 and seen == {"cache": True}

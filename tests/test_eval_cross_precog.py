@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from mimetic.dataset import load_dataset, loader_for
-from mimetic.evaluation import evaluate_symbols
+from mimetic.datasets.dataset import load_dataset, loader_for
+from mimetic.evaluation.symbols import evaluate_symbols
 
 STRIKES = {"right_punch", "left_punch", "front_right_kick", "front_left_kick",
            "side_right_kick", "side_left_kick", "back_fist", "elbow_strike"}

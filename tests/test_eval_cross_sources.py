@@ -1,4 +1,4 @@
-"""Mocap dataset loaders of ``mimetic.sources``: dispatch, segmentation, subjects, cache.
+"""Mocap dataset loaders of ``mimetic_robot.datasets``: dispatch, segmentation, subjects, cache.
 
 All fixtures are synthetic files written to ``tmp_path`` (PRECOG CSV, Bandai-style BVH + JSON,
 SBU ``.mat`` pairs, retargeted ``.npz``); retargeting runs for real (placo), on tiny motions.
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mimetic.dataset import load_dataset, loader_for, registered_loaders
+from mimetic.datasets.dataset import load_dataset, loader_for, registered_loaders
 from mimetic.errors import ConfigError, DataFormatError
 from mimetic.mocap.precog import KINECT_V1_JOINTS
 
@@ -284,7 +284,7 @@ def test_sbu_roles(tmp_path: Path) -> None:
 
 
 def test_cache_hit_identical_and_invalidated(tmp_path: Path, _cache_in_tmp: Path) -> None:
-    from mimetic.sources import RetargetCache
+    from mimetic_robot.datasets import RetargetCache
 
     pre = make_precog(tmp_path / "precog", subjects=1)
     csv = pre / "Dataset" / "CSV" / "Seq1_1.csv"
@@ -321,10 +321,10 @@ def test_cache_hit_identical_and_invalidated(tmp_path: Path, _cache_in_tmp: Path
 
 def test_cache_key_covers_config_and_never_in_repo(tmp_path: Path,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    from mimetic_robot.datasets import RetargetCache, cache_dir, retarget_config_hash
     from mimetic_robot.retarget import RetargetConfig
 
     from mimetic.paths import PROJECT_ROOT
-    from mimetic.sources import RetargetCache, cache_dir, retarget_config_hash
 
     f = tmp_path / "x.csv"
     f.write_text("x")

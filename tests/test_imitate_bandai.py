@@ -6,8 +6,7 @@ from __future__ import annotations
 import pytest
 from mimetic_control.config import load_config
 from mimetic_control.loop import run_closed_loop
-
-from mimetic.imitation import (
+from mimetic_scenarios.imitation import (
     FileFeed,
     ImitationConfig,
     ImitationReference,

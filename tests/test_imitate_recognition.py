@@ -7,9 +7,7 @@ import numpy as np
 import pytest
 from mimetic_robot.model import JOINT_NAMES, STAND_POSE, joint_limits
 from mimetic_robot.motions import sample_demonstration
-
-from mimetic.errors import ConfigError, DataNotFoundError
-from mimetic.imitation import (
+from mimetic_scenarios.imitation import (
     FileFeed,
     ImitationConfig,
     ImitationReference,
@@ -18,6 +16,8 @@ from mimetic.imitation import (
     robot_skeleton_motion,
     train_imitation_space,
 )
+
+from mimetic.errors import ConfigError, DataNotFoundError
 
 DT = 0.03
 
@@ -74,8 +74,9 @@ def test_still_person_starts_nothing(space) -> None:
 
 
 def test_own_stream_recognition_does_not_collapse(space) -> None:
-    from mimetic.demo import DemoConfig, procedural_stream
-    from mimetic.recognition import StepwiseRecogniser
+    from mimetic_scenarios.demo import DemoConfig, procedural_stream
+
+    from mimetic.symbols.recognition import StepwiseRecogniser
 
     cfg = DemoConfig()
     stream, true, _ = procedural_stream(cfg, list(space.names))

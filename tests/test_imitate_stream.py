@@ -10,14 +10,14 @@ from mimetic_control.config import load_config
 from mimetic_control.loop import run_closed_loop
 from mimetic_robot.model import STAND_POSE
 from mimetic_robot.motions import sample_demonstration
-
-from mimetic.imitation import (
+from mimetic_scenarios.imitation import (
     ImitationConfig,
     ImitationReference,
     StreamFeed,
     robot_skeleton_motion,
     train_imitation_space,
 )
+
 from mimetic.stream import StreamReceiver, StreamSender
 
 DT = 0.03

@@ -17,9 +17,9 @@ SCRIPT = textwrap.dedent('''
     from mimetic_control.loop import run_closed_loop
     from mimetic_robot.model import STAND_POSE
     from mimetic_robot.motions import sample_demonstration
-    from mimetic.imitation import (FileFeed, ImitationConfig, ImitationReference,
+    from mimetic_scenarios.imitation import (FileFeed, ImitationConfig, ImitationReference,
                                    robot_skeleton_motion, train_imitation_space)
-    from mimetic.imitation_video import GhostVideoRecorder
+    from mimetic_scenarios.imitation_video import GhostVideoRecorder
 
     space = train_imitation_space(ImitationConfig())
     hold = np.repeat(STAND_POSE[None], 10, axis=0)

@@ -12,7 +12,7 @@ from mimetic_robot import model as M
 from mimetic_robot.retarget import RetargetResult
 from mimetic_robot.retarget_io import load_retargeted, save_retargeted, to_sequence_dataset
 
-from mimetic.dataset import SequenceDataset, read_retargeted_npz
+from mimetic.datasets.dataset import SequenceDataset, read_retargeted_npz
 from mimetic.errors import DataFormatError, ModelFileError
 
 
@@ -46,7 +46,7 @@ def test_round_trip(tmp_path: Path) -> None:
     assert back.label_names == res.label_names
     assert back.meta["format_version"] == 1 and back.meta["subject"] == "s07"
     assert back.meta["person"] == 1 and back.meta["source"] == "/data/set/a.bvh"
-    # the symbol-level reader of mimetic.dataset reads the same file
+    # the symbol-level reader of mimetic.datasets.dataset reads the same file
     other = read_retargeted_npz(p)
     np.testing.assert_array_equal(other["q"], res.q)
     assert other["subject"] == "s07" and other["label_names"] == res.label_names

@@ -14,8 +14,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mimetic.errors import ModelFileError
-from mimetic.hmm import LeftRightHMM
-from mimetic.space import ProtoSymbolSpace
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.space import ProtoSymbolSpace
 
 
 def small_space(seed: int = 0) -> ProtoSymbolSpace:

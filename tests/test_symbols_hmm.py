@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from mimetic.errors import DataFormatError, NotFittedError
-from mimetic.hmm import HMMBank, LeftRightHMM
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.hmm_bank import HMMBank
 
 
 def random_model(rng: np.random.Generator, S: int = 5, D: int = 3, *, spread: float = 1.0,
@@ -191,7 +192,7 @@ def test_fit_matches_hmmlearn_equal_and_ragged_lengths(lengths):
 def test_estep_underflow_falls_back_to_exact_log_space(monkeypatch):
     # tight, far-apart states and a frame in the last state's region right after the start:
     # the scaled pass underflows and the block must be redone exactly in log space
-    import mimetic.hmm as H
+    import mimetic.symbols.hmm as H
 
     rng = np.random.default_rng(13)
     S, D = 5, 20

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mimetic.distance import kl_divergence_matrix, pseudo_distance
-from mimetic.generation import MotionGenerator, mean_state_sequence, triple_average
-from mimetic.hmm import LeftRightHMM
-from mimetic.mds import classical_mds, pairwise_distances
-from mimetic.recognition import SparsenessCompensation, StepwiseRecogniser
-from mimetic.space import ProtoSymbolSpace
+from mimetic.symbols.distance import kl_divergence_matrix, pseudo_distance
+from mimetic.symbols.generation import MotionGenerator, mean_state_sequence, triple_average
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.mds import classical_mds, pairwise_distances
+from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
+from mimetic.symbols.space import ProtoSymbolSpace
 
 S, D = 6, 5
 

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from mimetic.errors import DataFormatError
-from mimetic.hmm import HMMBank, LeftRightHMM
-from mimetic.mds import classical_mds
-from mimetic.recognition import StepwiseRecogniser
-from mimetic.space import ProtoSymbolSpace
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.hmm_bank import HMMBank
+from mimetic.symbols.mds import classical_mds
+from mimetic.symbols.recognition import StepwiseRecogniser
+from mimetic.symbols.space import ProtoSymbolSpace
 
 
 def good(T: int = 12, D: int = 3, seed: int = 0) -> np.ndarray:

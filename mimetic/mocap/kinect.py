@@ -32,6 +32,7 @@ import numpy as np
 
 from mimetic.errors import DataFormatError
 from mimetic.mocap._io import read_text
+from mimetic.mocap.matv5 import read_mat
 from mimetic.mocap.skeleton import SkeletonMotion
 
 SBU_JOINTS: tuple[str, ...] = (
@@ -174,7 +175,6 @@ def load_sbu_mat(
         person: default 1 for ``*_A.mat``, 2 for ``*_B.mat`` (the file letter), else None.
         fps: frame rate [frames/s].
     """
-    from mimetic.mocap.matv5 import read_mat
 
     p = Path(path)
     expect = "a real 45 x T array (x1..x15, y1..y15, z1..z15 per column)"

@@ -24,6 +24,7 @@ import numpy as np
 from mimetic.errors import DataFormatError, MimeticError
 from mimetic.mocap._io import read_text
 from mimetic.mocap.kinect import SBU_LABELS
+from mimetic.mocap.registry import load_motion
 from mimetic.mocap.skeleton import SkeletonMotion
 
 
@@ -143,7 +144,7 @@ def iter_pairs(
             :func:`mimetic.mocap.load_motion`.
     """
     if loader is None:
-        from mimetic.mocap.registry import load_motion as loader
+        loader = load_motion
     lp = Path(list_path)
     base = lp.parent if root is None else Path(root)
     for pa, pb, ln in read_pair_list(lp, root=root):

@@ -9,7 +9,8 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-from mimetic.errors import DataFormatError, DataNotFoundError
+from mimetic.errors import DataNotFoundError
+from mimetic.mocap.registry import load_motion
 from mimetic.stream.protocol import frame_packet_size
 from mimetic.stream.receiver import StreamReceiver
 from mimetic.stream.sender import (
@@ -32,13 +33,6 @@ def load_stream_motion(path: str | Path) -> MotionLike:
         raise DataNotFoundError(f"{p}: no such file")
     if is_skeleton_npz(p):
         return load_skeleton_npz(p)
-    try:
-        from mimetic.mocap.registry import load_motion
-    except ImportError:
-        raise DataFormatError(
-            "only skeleton .npz files can be replayed (mimetic.mocap.registry is missing)",
-            path=p,
-        ) from None
     motion = load_motion(p)
     if isinstance(motion, list | tuple):  # multi-person recordings: stream every person
         return motion  # type: ignore[return-value]

@@ -30,6 +30,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from mimetic.errors import ConfigError, DataFormatError
+from mimetic.mocap.skeleton import SkeletonMotion
 from mimetic.stream import protocol as P
 
 log = logging.getLogger(__name__)
@@ -567,7 +568,6 @@ def load_skeleton_npz(path: str | Path):  # -> mimetic.mocap.skeleton.SkeletonMo
     Raises:
         DataFormatError: not such a file, wrong format version or inconsistent arrays.
     """
-    from mimetic.mocap.skeleton import SkeletonMotion
 
     p = Path(path)
     try:

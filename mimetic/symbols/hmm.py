@@ -35,25 +35,21 @@ Implementation choices (see ``ARCHITECTURE.md``, "The symbol level"):
   Training never produces NaN.
 - **Variance floor.** ``vars_ >= max(min_var, rel_var_floor * var(data))`` per dimension.
 
-The batched scorer for many symbols at once is :class:`HMMBank` (module ``mimetic.hmm_bank``,
-also importable from here).
+The batched scorer for many symbols at once is
+:class:`~mimetic.symbols.hmm_bank.HMMBank`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from mimetic.errors import DataFormatError, NotFittedError
 
-if TYPE_CHECKING:  # re-exported lazily by __getattr__ below
-    from mimetic.hmm_bank import HMMBank
-
 __all__ = [
     "LeftRightHMM",
-    "HMMBank",
     "check_sequence",
     "check_sequences",
     "LOG_2PI",
@@ -63,14 +59,6 @@ LOG_2PI = float(np.log(2.0 * np.pi))
 
 # Padded-block budget (floats per (T, M, S) array) for the batched E-step and scorer.
 _BLOCK_BUDGET = 4_000_000
-
-
-def __getattr__(name: str) -> Any:  # PEP 562: lazy re-export without an import cycle
-    if name == "HMMBank":
-        from mimetic.hmm_bank import HMMBank
-
-        return HMMBank
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --------------------------------------------------------------------------------------------

@@ -26,6 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mimetic_robot.ghost import GHOST_BONES, build_ghost_scene, ghost_points, pose_ghost
+from mimetic_robot.model import leg_geometry
+from mimetic_robot.retarget import REQUIRED_JOINTS, person_trunk_frames
 
 from mimetic.errors import MimeticError
 
@@ -61,7 +64,6 @@ class GhostVideoRecorder:
     def _setup(self, sim_model: Any, skeleton: np.ndarray | None) -> None:
         import imageio.v2 as imageio
         import mujoco
-        from mimetic_robot.ghost import GHOST_BONES, build_ghost_scene, ghost_points
 
         if skeleton is not None:
             self._place = self._placement(skeleton)
@@ -87,8 +89,6 @@ class GhostVideoRecorder:
         self._cam.distance, self._cam.azimuth, self._cam.elevation = 1.7, 160.0, -12.0
 
     def _placement(self, skeleton: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float]:
-        from mimetic_robot.model import leg_geometry
-        from mimetic_robot.retarget import REQUIRED_JOINTS, person_trunk_frames
 
         J = {n: i for i, n in enumerate(REQUIRED_JOINTS)}
         p = np.asarray(skeleton, dtype=float)
@@ -119,7 +119,6 @@ class GhostVideoRecorder:
     def __call__(self, m: Any, d: Any) -> None:
         """Render one frame of the simulated robot ``(m, d)`` with the ghost."""
         import mujoco
-        from mimetic_robot.ghost import ghost_points, pose_ghost
 
         frame = getattr(self.person, "latest", None)
         skel = None if frame is None else np.asarray(frame.skeleton, dtype=float)

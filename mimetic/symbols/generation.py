@@ -26,9 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from mimetic.errors import DataFormatError
-from mimetic.hmm import LeftRightHMM
-from mimetic.recognition import SparsenessCompensation
-from mimetic.space import ProtoSymbolSpace
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.recognition import SparsenessCompensation
+from mimetic.symbols.space import ProtoSymbolSpace
 
 __all__ = ["mean_state_sequence", "triple_average", "resample", "MotionGenerator"]
 

@@ -2,7 +2,7 @@
 
 All models' states are stacked into one ``(N*S, D)`` set of Gaussians; the emission
 log-densities of a window ``(W, D)`` for all ``N*S`` states are two matrix products
-(``(x - o)^2 @ W2 + (x - o) @ W1 + c``, see :func:`mimetic.hmm.emission_params`), and the banded
+(``(x - o)^2 @ W2 + (x - o) @ W1 + c``, see :func:`mimetic.symbols.hmm.emission_params`), and the banded
 log-space forward pass then runs once over the window, vectorised across ``(N, S)``. The cost is
 linear in the number of symbols ``N``.
 
@@ -17,7 +17,7 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from mimetic.errors import DataFormatError, NotFittedError
-from mimetic.hmm import (
+from mimetic.symbols.hmm import (
     _BLOCK_BUDGET,
     LeftRightHMM,
     _blocks,
@@ -38,7 +38,7 @@ START_MODES = ("uniform", "occupancy", "fixed")
 
 
 class HMMBank:
-    """A fixed set of fitted :class:`~mimetic.hmm.LeftRightHMM` scored together.
+    """A fixed set of fitted :class:`~mimetic.symbols.hmm.LeftRightHMM` scored together.
 
     Args:
         models: the fitted symbols (same feature dimension ``D``; state counts may differ).

@@ -44,8 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mimetic.datasets.quirks import Quirk
 from mimetic.errors import DataFormatError, DataNotFoundError
-from mimetic.formats import Quirk
 
 __all__ = ["BehMotion", "parse_beh", "read_beh", "MAX_DOF"]
 

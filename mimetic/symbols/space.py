@@ -30,11 +30,11 @@ from typing import Any
 import numpy as np
 
 from mimetic import __version__
-from mimetic.distance import mds_distance, pseudo_distance
 from mimetic.errors import DataFormatError, ModelFileError
-from mimetic.hmm import LeftRightHMM, check_sequence, check_sequences
-from mimetic.hmm_bank import HMMBank
-from mimetic.mds import classical_mds
+from mimetic.symbols.distance import mds_distance, pseudo_distance
+from mimetic.symbols.hmm import LeftRightHMM, check_sequence, check_sequences
+from mimetic.symbols.hmm_bank import HMMBank
+from mimetic.symbols.mds import classical_mds
 
 __all__ = ["ProtoSymbolSpace", "FORMAT_VERSION", "FILE_KIND"]
 

@@ -2,17 +2,12 @@
 
 Rendering uses matplotlib's Agg canvas on a :class:`matplotlib.figure.Figure` created inside
 each function (no ``pyplot``, no global backend switch, nothing at import time), so plotting
-works headless and never disturbs an interactive session.
-
-``mimetic plot space`` (:func:`main`) draws a space loaded from ``--space``, trained on
-``--data``, or -- with neither -- trained on the robot's own procedural motion library
-(:mod:`mimetic_robot.motions`, as in ``mimetic demo``), with the trajectory recognised from
-``--stream`` (a ``.beh`` or retargeted ``.npz`` file) or from a held-out stream.
+works headless and never disturbs an interactive session. The figures take a space and
+arrays; the command ``mimetic plot space`` that gathers them is in :mod:`mimetic.cli.commands`.
 """
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +16,7 @@ import numpy as np
 
 from mimetic.errors import DataFormatError
 
-__all__ = ["plot_space", "plot_timeline", "ellipse_params", "main"]
+__all__ = ["plot_space", "plot_timeline", "ellipse_params"]
 
 
 def ellipse_params(cov: np.ndarray, n_sigma: float = 2.0) -> tuple[float, float, float]:
@@ -220,70 +215,3 @@ def plot_timeline(
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
     return out
-
-
-def _read_stream(path: str | Path) -> np.ndarray:
-    """Joint trajectory (T, D) [rad] of a ``.beh`` or retargeted ``.npz`` motion file."""
-    p = Path(path)
-    if p.suffix == ".beh":
-        from mimetic.formats.beh import read_beh
-
-        return read_beh(p).q
-    if p.suffix == ".npz":
-        from mimetic.dataset import read_retargeted_npz
-
-        return np.asarray(read_retargeted_npz(p)["q"])
-    raise DataFormatError(f"unsupported stream file {p.suffix!r}: expected .beh or .npz",
-                          path=p)
-
-
-def main(args: argparse.Namespace) -> int:
-    """``mimetic plot space [--space S.npz | --data DIR] [--stream FILE] [--out PNG]``."""
-    from mimetic.recognition import SparsenessCompensation, StepwiseRecogniser
-    from mimetic.space import ProtoSymbolSpace
-
-    rng = np.random.default_rng(args.seed)
-    stream = None
-    source = ""
-    if args.space:
-        space = ProtoSymbolSpace.load(args.space)
-        source = f"space {args.space}"
-    elif args.data:
-        from mimetic.dataset import load_dataset
-
-        ds = load_dataset(args.data)
-        space = ProtoSymbolSpace.fit(ds.by_label(), dt=ds.dt, rng=rng)
-        source = f"trained on {args.data}"
-        if not args.stream:
-            by = ds.by_label()
-            stream = np.concatenate([seqs[0] for seqs in by.values()], axis=0)
-    else:
-        from mimetic.demo import DemoConfig, procedural_stream, train_procedural_space
-
-        cfg = DemoConfig(seed=args.seed)
-        space, _ = train_procedural_space(cfg)
-        source = "trained on the procedural motion library"
-        if not args.stream:
-            stream = procedural_stream(cfg, list(space.names))[0]
-    if args.stream:
-        stream = _read_stream(args.stream)
-    elif stream is None and args.space:
-        # a space of the robot's own patterns: draw a held-out procedural stream
-        from mimetic_robot.model import N_JOINTS
-        from mimetic_robot.motions import PATTERN_NAMES
-
-        from mimetic.demo import DemoConfig, procedural_stream
-
-        if set(space.names) <= set(PATTERN_NAMES) and space.dim == N_JOINTS:
-            stream = procedural_stream(DemoConfig(seed=args.seed), list(space.names))[0]
-    trace = comp = None
-    if stream is not None:
-        if stream.shape[1] != space.bank.dim:
-            raise DataFormatError(f"stream has {stream.shape[1]} dimensions, the space "
-                                  f"{space.bank.dim}", field="--stream")
-        trace = StepwiseRecogniser(space).run(stream)
-        comp = SparsenessCompensation.from_trace(space, trace)
-    out = plot_space(space, args.out, trace=trace, compensation=comp,
-                     title=f"proto-symbol space ({source})")
-    print(f"wrote {out}")
-    return 0

@@ -1,8 +1,8 @@
 """Motion-capture datasets for the symbol level: retargeted, segmented, cached.
 
-This module plugs four dataset kinds into :func:`mimetic.dataset.load_dataset` (it is imported
-lazily by the registry the first time a dataset is loaded; importing it only registers the
-loaders below, nothing else):
+This module plugs four dataset kinds into :func:`mimetic.datasets.dataset.load_dataset`
+(importing it registers the loaders below, nothing else; its ``load_dataset`` is that
+function, re-exported here so that a caller who imports it has every loader):
 
 ``precog``
     A PRECOG folder (``.../precog``, its ``Dataset`` or ``Dataset/CSV`` sub-folder, or one
@@ -54,10 +54,23 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from mimetic_robot import model as robot_model
+from mimetic_robot.retarget import RetargetConfig, Retargeter
+from mimetic_robot.retarget_cli import is_pair_list
+from mimetic_robot.retarget_io import load_retargeted, save_retargeted, to_sequence_dataset
 
-from mimetic.dataset import MIN_FRAMES, SequenceDataset, register_loader
+from mimetic.datasets.dataset import (
+    MIN_FRAMES,
+    SequenceDataset,
+    _natural_key,
+    load_dataset,
+    register_loader,
+)
+from mimetic.datasets.quirks import Quirk
 from mimetic.errors import ConfigError, DataFormatError, MimeticError, ModelFileError
-from mimetic.formats import Quirk
+from mimetic.mocap.pairs import iter_pairs
+from mimetic.mocap.precog import load_precog
+from mimetic.mocap.registry import load_motion
 from mimetic.paths import PROJECT_ROOT
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -80,6 +93,7 @@ __all__ = [
     "load_bvh_dataset",
     "load_sbu_dataset",
     "load_npz_dataset",
+    "load_dataset",
 ]
 
 #: Environment variable naming the cache folder.
@@ -127,8 +141,6 @@ def _jsonable(obj: Any) -> Any:
 def retarget_config_hash(config: RetargetConfig | None = None) -> str:
     """SHA-256 (hex, 16 chars) of a retargeting configuration, the robot MJCF and
     :data:`CACHE_VERSION`: any change to one of them gives a new hash."""
-    from mimetic_robot import model as robot_model
-    from mimetic_robot.retarget import RetargetConfig
 
     cfg = config if config is not None else RetargetConfig()
     h = hashlib.sha256()
@@ -191,7 +203,6 @@ class RetargetCache:
     def get_or_compute(self, source: str | Path, compute: Callable[[], RetargetResult], *,
                        variant: str = "") -> RetargetResult:
         """The cached result of ``source``, or ``compute()`` (then stored atomically)."""
-        from mimetic_robot.retarget_io import load_retargeted, save_retargeted
 
         path = self.path_for(source, variant)
         if path is not None and path.is_file():
@@ -242,7 +253,6 @@ def retarget_motions(
         (results, quirks): a motion without any measured joint is skipped with a
         ``"no_skeleton"`` quirk naming its file.
     """
-    from mimetic_robot.retarget import Retargeter
 
     out: list[RetargetResult] = []
     quirks: list[Quirk] = []
@@ -286,7 +296,6 @@ def segments_dataset(
     Raises:
         DataFormatError: no segment left (naming ``source``), or ``min_frames`` < 2.
     """
-    from mimetic_robot.retarget_io import to_sequence_dataset
 
     if int(min_frames) < MIN_FRAMES:
         raise DataFormatError(f"min_frames must be >= {MIN_FRAMES}, got {min_frames}",
@@ -327,7 +336,6 @@ def _csv_files(d: Path) -> list[Path]:
 def find_precog_csvs(path: Path) -> list[Path]:
     """The PRECOG CSV files of ``path`` (a file, the CSV folder or a folder 1-2 levels above),
     in natural order; empty if none."""
-    from mimetic.dataset import _natural_key
 
     if path.is_file():
         return [path] if path.suffix.lower() == ".csv" else []
@@ -363,7 +371,6 @@ def load_precog_dataset(path: str | Path, *, cache: bool = True,
         min_frames: shortest segment kept [frames].
         cache_root: cache folder (default :func:`cache_dir`).
     """
-    from mimetic.mocap.precog import load_precog
 
     p = Path(path)
     files = find_precog_csvs(p)
@@ -377,7 +384,6 @@ def load_precog_dataset(path: str | Path, *, cache: bool = True,
 
 # -- BVH ----------------------------------------------------------------------------------------
 def _bvh_files(path: Path) -> list[Path]:
-    from mimetic.dataset import _natural_key
 
     if not path.is_dir():
         return []
@@ -402,7 +408,6 @@ def load_bvh_dataset(path: str | Path, *, cache: bool = True,
                      min_frames: int = DEFAULT_MIN_FRAMES,
                      cache_root: str | Path | None = None) -> SequenceDataset:
     """Labelled BVH clips (Bandai-Namco ``.json`` content label), one sequence per clip."""
-    from mimetic.mocap.registry import load_motion
 
     p = Path(path)
     files = _bvh_files(p)
@@ -428,7 +433,6 @@ def load_bvh_dataset(path: str | Path, *, cache: bool = True,
 # -- SBU pair lists -----------------------------------------------------------------------------
 def _pair_lists(path: Path) -> list[Path]:
     if path.is_file():
-        from mimetic_robot.retarget_cli import is_pair_list
 
         return [path] if is_pair_list(path) else []
     if path.is_dir():
@@ -459,7 +463,6 @@ def load_sbu_dataset(path: str | Path, *, cache: bool = True, roles: str = "acto
         min_frames: shortest sequence kept [frames].
         cache_root: cache folder (default :func:`cache_dir`).
     """
-    from mimetic.mocap.pairs import iter_pairs
 
     _check_roles(roles)
     p = Path(path)
@@ -492,7 +495,6 @@ def load_sbu_dataset(path: str | Path, *, cache: bool = True, roles: str = "acto
 
 # -- retargeted .npz ----------------------------------------------------------------------------
 def _npz_files(path: Path) -> list[Path]:
-    from mimetic.dataset import _natural_key
 
     if not path.is_dir():
         return []
@@ -510,7 +512,6 @@ def _is_npz_flat(path: Path) -> bool:
 def load_npz_dataset(path: str | Path, *, min_frames: int = DEFAULT_MIN_FRAMES
                      ) -> SequenceDataset:
     """A folder of retargeted ``.npz`` files: label runs (``"none"`` and -1 skipped)."""
-    from mimetic_robot.retarget_io import load_retargeted
 
     p = Path(path)
     files = _npz_files(p)

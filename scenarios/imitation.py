@@ -11,7 +11,7 @@ the mimetic communication model.
 :class:`mimetic_control.reference.ReferenceSource`: every decision tick (30 ms) it takes the
 person's newest frame from a :class:`PersonFeed`, appends its retargeted joint angles to the
 last ``W_span`` = 180 ms (6 frames) window, recognises the window
-(:class:`~mimetic.recognition.StepwiseRecogniser`, paper Eq. 1-2) and decides:
+(:class:`~mimetic.symbols.recognition.StepwiseRecogniser`, paper Eq. 1-2) and decides:
 
 - when the most likely symbol has been the same for ``hysteresis`` consecutive *active*
   windows (7; active = the person's posture changes by at least ``active_change``
@@ -29,7 +29,7 @@ primitive of the symbol, i.e. a fresh demonstration of the pattern the symbol wa
 from (:func:`mimetic_robot.motions.sample_demonstration`, nominal amplitude and speed), with
 its support timeline (which foot carries the robot: the controller needs it for single support
 in kicks and the leg guard). ``perform="generated"``: the proto-symbol's own pattern by triple
-averaging (:func:`mimetic.generation.triple_average`, Appendix B), smoothed (5-frame moving
+averaging (:func:`mimetic.symbols.generation.triple_average`, Appendix B), smoothed (5-frame moving
 average), blended to the guard pose at both ends, time-normalised to the length of a
 demonstration of the pattern, whose support labels are used on the same normalised time
 (the HMM carries no contact information).
@@ -94,15 +94,33 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from mimetic_control.reference import sample_frames
+from mimetic_robot import model as rm
+from mimetic_robot.model import JOINT_NAMES, STAND_POSE, joint_limits
+from mimetic_robot.motions import PATTERN_NAMES, sample_demonstration
+from mimetic_robot.retarget import (
+    REQUIRED_JOINTS,
+    ROBOT_POINTS,
+    OnlineRetargeter,
+    Retargeter,
+    canonical_arrays,
+)
+from mimetic_scenarios.demo import DemoConfig, sample_varied
 
 from mimetic.errors import ConfigError, DataFormatError, DataNotFoundError
+from mimetic.mocap.registry import load_motion
+from mimetic.mocap.skeleton import SkeletonMotion
+from mimetic.paths import data_root
+from mimetic.stream import StreamReceiver
+from mimetic.symbols.generation import triple_average
+from mimetic.symbols.recognition import StepwiseRecogniser
+from mimetic.symbols.space import ProtoSymbolSpace
 
 if TYPE_CHECKING:  # pragma: no cover
     from mimetic_robot.retarget import RetargetResult
 
     from mimetic.mocap.skeleton import SkeletonMotion
-    from mimetic.space import ProtoSymbolSpace
     from mimetic.stream import StreamReceiver
+    from mimetic.symbols.space import ProtoSymbolSpace
 
 __all__ = [
     "IDLE_SYMBOLS",
@@ -224,7 +242,6 @@ def add_secondary_motion(q: np.ndarray, support: np.ndarray, rng: np.random.Gene
     Returns:
         (T, 20) joint angles [rad], clipped 0.01 rad inside the joint limits.
     """
-    from mimetic_robot.model import JOINT_NAMES, joint_limits
 
     out = np.array(q, dtype=float)
     single = np.flatnonzero(np.asarray(support) != "double")
@@ -245,12 +262,10 @@ def add_secondary_motion(q: np.ndarray, support: np.ndarray, rng: np.random.Gene
 def imitation_demonstrations(cfg: ImitationConfig) -> dict[str, list[np.ndarray]]:
     """The robot's training demonstrations: ``cfg.n_train`` varied ones per pattern [rad].
 
-    Random amplitude and speed as in ``mimetic demo`` (:func:`mimetic.demo.sample_varied`),
+    Random amplitude and speed as in ``mimetic demo`` (:func:`mimetic_scenarios.demo.sample_varied`),
     plus the secondary arm motion of :func:`add_secondary_motion`.
     """
-    from mimetic_robot.motions import PATTERN_NAMES
 
-    from mimetic.demo import DemoConfig, sample_varied
 
     dcfg = DemoConfig(seed=cfg.seed, n_train=cfg.n_train, dt=cfg.dt, amplitude=cfg.amplitude,
                       speed=cfg.speed, variation=cfg.variation)
@@ -268,7 +283,6 @@ def imitation_demonstrations(cfg: ImitationConfig) -> dict[str, list[np.ndarray]
 
 def train_imitation_space(cfg: ImitationConfig) -> ProtoSymbolSpace:
     """Train the robot's proto-symbol space for imitation (robot patterns only)."""
-    from mimetic.space import ProtoSymbolSpace
 
     demos = imitation_demonstrations(cfg)
     return ProtoSymbolSpace.fit(demos, dt=cfg.dt, n_states=cfg.n_states, n_dims=cfg.n_dims,
@@ -317,8 +331,6 @@ def load_person_motion(path: str | Path) -> SkeletonMotion:
     Raises:
         DataNotFoundError: the file is missing (the message names ``MIMETIC_DATA``).
     """
-    from mimetic.mocap.registry import load_motion
-    from mimetic.paths import data_root
 
     p = Path(path).expanduser()
     if not p.is_absolute():
@@ -356,7 +368,6 @@ class FileFeed:
     def from_motion(cls, motion: SkeletonMotion, dt: float = 0.03, *,
                     start: float = 0.0) -> FileFeed:
         """Retarget ``motion`` at ``1 / dt`` [Hz] and wrap it."""
-        from mimetic_robot.retarget import Retargeter
 
         return cls(Retargeter().retarget(motion, rate=1.0 / dt), start=start)
 
@@ -418,9 +429,7 @@ class StreamFeed:
         self.waits = 0
 
     def _canonical(self, frame: Any) -> tuple[np.ndarray, np.ndarray]:
-        from mimetic_robot.retarget import canonical_arrays
 
-        from mimetic.mocap.skeleton import SkeletonMotion
 
         names = frame.joint_names
         if names is None:
@@ -432,7 +441,6 @@ class StreamFeed:
         return pos[0], valid[0]
 
     def _ingest(self) -> None:
-        from mimetic_robot.retarget import OnlineRetargeter
 
         for fr in self.receiver.drain():
             if fr.person != self.person or fr.joint_names is None:
@@ -496,10 +504,7 @@ def robot_skeleton_motion(q: np.ndarray, dt: float) -> SkeletonMotion:
     """A synthetic "person": the robot's own joints (``REQUIRED_JOINTS`` points) by forward
     kinematics of joint angles ``q (T, 20)`` [rad] standing at the origin; ``fps = 1 / dt``."""
     import mujoco
-    from mimetic_robot import model as rm
-    from mimetic_robot.retarget import REQUIRED_JOINTS, ROBOT_POINTS
 
-    from mimetic.mocap.skeleton import SkeletonMotion
 
     m, d = rm.load_mujoco(scene=False)
     ids = [m.body(ROBOT_POINTS[j]).id for j in REQUIRED_JOINTS]
@@ -567,10 +572,7 @@ class ImitationReference:
 
     def __init__(self, space: ProtoSymbolSpace, feed: PersonFeed,
                  cfg: ImitationConfig | None = None) -> None:
-        from mimetic_robot.model import STAND_POSE
-        from mimetic_robot.motions import PATTERN_NAMES
 
-        from mimetic.recognition import StepwiseRecogniser
 
         self.cfg = cfg or ImitationConfig()
         self.space = space
@@ -602,14 +604,12 @@ class ImitationReference:
 
     # -- what the robot performs ---------------------------------------------------------------
     def _pattern(self, name: str, start: float) -> _Playing:
-        from mimetic_robot.motions import sample_demonstration
 
         demo = sample_demonstration(name, self._rng, variation=self.cfg.perform_variation,
                                     dt=self.cfg.dt)
         q = np.asarray(demo.q, dtype=float)
         support = np.asarray(demo.support).astype(str)
         if self.cfg.perform == "generated":
-            from mimetic.generation import triple_average
 
             model = self.space.models[self.space.index(name)]
             g = triple_average(model, self._rng, n_frames=len(q))
@@ -819,7 +819,6 @@ def open_imitation(
         space = space if space is not None else train_imitation_space(cfg)
         return ImitationSession(ImitationReference(space, feed, cfg), feed, str(motion.source),
                                 feed.duration)
-    from mimetic.stream import StreamReceiver
 
     rx = StreamReceiver(port=int(stream_port)).start()
     try:

@@ -3,7 +3,7 @@
 Recognition of one window ``O(t)`` (the last ``W_span`` of motion):
 
 - per-frame log-likelihoods ``l_j = log P(O(t)|lambda_j) / W`` of every symbol (free start, one
-  batched :class:`~mimetic.hmm_bank.HMMBank` call);
+  batched :class:`~mimetic.symbols.hmm_bank.HMMBank` call);
 - weights ``w = softmax(l / temperature)`` -- the paper's Eq. 1-2 weight the symbol coordinates
   by raw likelihoods divided by ``N``; normalised weights make ``mu`` a convex combination;
 - ``mu = sum_j w_j x_j`` and ``Sigma = sum_j w_j (x_j - mu)(x_j - mu)^T``; the recognised point
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimetic.errors import DataFormatError
-from mimetic.hmm import check_sequence
-from mimetic.space import ProtoSymbolSpace
+from mimetic.symbols.hmm import check_sequence
+from mimetic.symbols.space import ProtoSymbolSpace
 
 __all__ = [
     "Recognition",
@@ -107,7 +107,7 @@ class RecognitionTrace:
 
 
 class StepwiseRecogniser:
-    """Moving-window recognition in a :class:`~mimetic.space.ProtoSymbolSpace`.
+    """Moving-window recognition in a :class:`~mimetic.symbols.space.ProtoSymbolSpace`.
 
     Args:
         space: the proto-symbol space (its ``dt`` converts seconds to frames).

@@ -31,6 +31,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mimetic_robot.motions import PATTERN_NAMES, sample_demonstration
+
+from mimetic.plotting.space import plot_space, plot_timeline
+from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
+from mimetic.symbols.space import ProtoSymbolSpace
 
 __all__ = [
     "DemoConfig",
@@ -79,7 +84,6 @@ class DemoConfig:
 
 def sample_varied(name: str, rng: np.random.Generator, cfg: DemoConfig) -> Any:
     """One demonstration of pattern ``name`` with random amplitude and speed (see cfg)."""
-    from mimetic_robot.motions import sample_demonstration
 
     return sample_demonstration(
         name, rng,
@@ -96,9 +100,7 @@ def train_procedural_space(cfg: DemoConfig) -> tuple[Any, dict[str, list[np.ndar
     Returns:
         ``(space, demonstrations by pattern name)``; joint angles [rad], ``cfg.dt`` [s].
     """
-    from mimetic_robot.motions import PATTERN_NAMES
 
-    from mimetic.space import ProtoSymbolSpace
 
     rng = np.random.default_rng([cfg.seed, 0])
     demos = {n: [np.asarray(sample_varied(n, rng, cfg).q) for _ in range(cfg.n_train)]
@@ -146,8 +148,6 @@ def _window_end_frames(times: np.ndarray, dt: float, n_frames: int) -> np.ndarra
 
 def run_demo(out: str | Path, cfg: DemoConfig) -> dict[str, Any]:
     """Run the demo into the folder ``out`` and return the metrics (also in metrics.json)."""
-    from mimetic.plotting import plot_space, plot_timeline
-    from mimetic.recognition import SparsenessCompensation, StepwiseRecogniser
 
     t_all = time.perf_counter()
     out = Path(out)

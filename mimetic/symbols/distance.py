@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from mimetic.errors import DataFormatError
-from mimetic.hmm import LeftRightHMM
-from mimetic.hmm_bank import HMMBank
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.hmm_bank import HMMBank
 
 __all__ = ["kl_divergence_matrix", "pseudo_distance", "mds_distance"]
 

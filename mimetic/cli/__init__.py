@@ -35,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job on the embedded procedural default")
     p.add_argument("--out", default="runs/demo", help="run folder to write (default runs/demo)")
     _add_seed(p)
-    p.set_defaults(target="mimetic.demo:main")
+    p.set_defaults(target="mimetic_scenarios.demo:main")
 
     # -- eval ---------------------------------------------------------------------------
     p_eval = sub.add_parser("eval", help="evaluations").add_subparsers(
@@ -62,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="perturb held-out sequences: joint noise std [rad] and random time "
                    "warp strength (e.g. 0.05,0.2)")
     _add_seed(p)
-    p.set_defaults(target="mimetic.evaluation:main")
+    p.set_defaults(target="mimetic.cli.commands:eval_symbols_main")
 
     # -- plot ---------------------------------------------------------------------------
     p_plot = sub.add_parser("plot", help="figures").add_subparsers(
@@ -75,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "trajectory (default: a held-out procedural stream)")
     p.add_argument("--out", default="space.png", help="PNG to write")
     _add_seed(p)
-    p.set_defaults(target="mimetic.plotting:main")
+    p.set_defaults(target="mimetic.cli.commands:plot_space_main")
 
     # -- bench --------------------------------------------------------------------------
     p_bench = sub.add_parser("bench", help="benchmarks (ratios against references)").add_subparsers(
@@ -149,6 +149,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"mimetic: error: {exc}", file=sys.stderr)
         return 2
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -16,14 +16,13 @@ it. Built in:
 
 Other formats plug in with one call to :func:`register_loader`. The motion-capture kinds
 (PRECOG, labelled BVH, SBU pair lists, folders of retargeted ``.npz``; retargeted to the robot
-and segmented by label, with an on-disk cache) live in :mod:`mimetic.sources`, which the
-registry imports lazily (:data:`LAZY_LOADER_MODULES`) the first time loaders are listed or a
-path is loaded, so importing this module stays cheap.
+and segmented by label, with an on-disk cache) are registered by :mod:`mimetic_robot.datasets`
+when it is imported (it needs the robot, which builds on this package, never the reverse);
+``mimetic_robot.datasets.load_dataset`` is this function with every loader registered.
 """
 
 from __future__ import annotations
 
-import importlib
 import inspect
 import json
 import re
@@ -33,8 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mimetic.datasets.beh import read_beh
+from mimetic.datasets.quirks import Quirk
 from mimetic.errors import DataFormatError, DataNotFoundError
-from mimetic.formats import Quirk
 
 __all__ = [
     "SequenceDataset",
@@ -67,7 +67,7 @@ class SequenceDataset:
         names: unique name of each sequence (e.g. ``"punch/punch9"``), used in messages.
         dt: frame period [s], common to all sequences.
         dim_names: name of each of the D dimensions (e.g. joint names), or None.
-        quirks: data oddities found while loading (see :mod:`mimetic.formats.beh`).
+        quirks: data oddities found while loading (see :mod:`mimetic.datasets.beh`).
         min_frames: shortest accepted sequence [frames].
 
     Raises:
@@ -233,7 +233,6 @@ def _read_file(path: Path) -> tuple[np.ndarray, float, str | None, str, tuple[st
                                     tuple[Quirk, ...]]:
     """Read one motion file -> (q, dt, label, subject, dim_names, quirks)."""
     if path.suffix == ".beh":
-        from mimetic.formats.beh import read_beh
 
         m = read_beh(path)
         return m.q, m.dt, m.label, "unknown", None, m.quirks
@@ -339,15 +338,6 @@ def read_retargeted_npz(path: str | Path) -> dict[str, object]:
 Predicate = Callable[[Path], bool]
 Loader = Callable[[Path], SequenceDataset]
 _LOADERS: list[tuple[str, Predicate, Loader]] = []
-#: Modules that register more loaders when imported; imported on first use of the registry.
-LAZY_LOADER_MODULES: list[str] = ["mimetic.sources"]
-
-
-def _import_lazy_loaders() -> None:
-    while LAZY_LOADER_MODULES:
-        importlib.import_module(LAZY_LOADER_MODULES.pop(0))
-
-
 def register_loader(name: str, predicate: Predicate, loader: Loader, *,
                     first: bool = False) -> None:
     """Register a dataset loader: ``loader(path)`` is used when ``predicate(path)`` is true.
@@ -373,14 +363,12 @@ def unregister_loader(name: str) -> None:
 
 def registered_loaders() -> tuple[str, ...]:
     """Names of the registered loaders, in the order they are tried."""
-    _import_lazy_loaders()
     return tuple(name for name, _, _ in _LOADERS)
 
 
 def loader_for(path: str | Path) -> str | None:
     """Name of the registered loader :func:`load_dataset` would use for ``path`` (or None)."""
     p = Path(path)
-    _import_lazy_loaders()
     for name, predicate, _loader in _LOADERS:
         if predicate(p):
             return name
@@ -406,7 +394,7 @@ def load_dataset(path: str | Path, **options: object) -> SequenceDataset:
     Args:
         path: dataset file or folder.
         **options: loader options (e.g. ``cache=False``, ``roles="split"``,
-            ``min_frames=6`` of the :mod:`mimetic.sources` loaders); each loader gets the
+            ``min_frames=6`` of the :mod:`mimetic_robot.datasets` loaders); each loader gets the
             ones its signature takes, the others are ignored (they concern other kinds).
 
     Raises:
@@ -416,7 +404,6 @@ def load_dataset(path: str | Path, **options: object) -> SequenceDataset:
     p = Path(path)
     if not p.exists():
         raise DataNotFoundError(f"{p}: no such file or folder")
-    _import_lazy_loaders()
     for _name, predicate, loader in _LOADERS:
         if predicate(p):
             return loader(p, **_accepted_options(loader, options))

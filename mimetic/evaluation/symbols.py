@@ -1,6 +1,6 @@
 """``mimetic eval symbols``: how well proto-symbols recognise and regenerate a dataset.
 
-Figures (all on the dataset given with ``--data``, loaded by :func:`mimetic.dataset.load_dataset`):
+Figures (all on the dataset given with ``--data``, loaded by :func:`mimetic.datasets.dataset.load_dataset`):
 
 * ``loo_accuracy``: cross-validated whole-sequence accuracy. ``--cv sequence`` (default):
   leave one sequence out; ``--cv subject``: leave one subject out (grouping by
@@ -24,7 +24,7 @@ Figures (all on the dataset given with ``--data``, loaded by :func:`mimetic.data
   and a random smooth monotone time warp of strength WARP (see :func:`time_warp`) before
   recognition; training data are never perturbed.
 
-**Fast, exact cross-validation.** The HMM training of :class:`~mimetic.hmm.LeftRightHMM` is
+**Fast, exact cross-validation.** The HMM training of :class:`~mimetic.symbols.hmm.LeftRightHMM` is
 deterministic (time-split initialisation, no randomness), and a class's proto-symbol depends
 only on that class's sequences. So when a fold holds out sequences of some classes only, the
 symbols of all other classes are *identical* to those trained on all their data: they are
@@ -45,7 +45,7 @@ frames). The rule uses sequence lengths only, never labels. A left-to-right mode
 states than a segment has frames cannot use its last states, and PRECOG's elbow strikes are
 as short as 16 frames.
 
-**Cross-subject recognition on PRECOG** (retargeted strikes, ``mimetic.sources``; 350
+**Cross-subject recognition on PRECOG** (retargeted strikes, ``mimetic_robot.datasets``; 350
 segments of 12 subjects, 8 classes). Whole-segment accuracy under leave-one-subject-out is
 flat in the number of states (6-15 states: 0.92-0.94, 20: 0.92, Baum-Welch 10 or 20
 iterations alike) and in the relative variance floor (0-0.05). Per-subject normalisation
@@ -68,19 +68,22 @@ training.
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mimetic.dataset import SequenceDataset, load_dataset
+from mimetic.datasets.dataset import SequenceDataset
 from mimetic.errors import ConfigError
-from mimetic.generation import resample  # linear resampling on normalised time
+from mimetic.symbols.generation import (
+    resample,  # linear resampling on normalised time
+    triple_average,
+)
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.hmm_bank import HMMBank
+from mimetic.symbols.space import ProtoSymbolSpace
 
 __all__ = [
     "Perturbation",
@@ -92,7 +95,6 @@ __all__ = [
     "auto_states",
     "evaluate_symbols",
     "format_report",
-    "main",
 ]
 
 #: Default number of HMM states per proto-symbol.
@@ -211,7 +213,6 @@ def _folds(ds: SequenceDataset, cv: str) -> list[list[int]]:
 
 
 def _fit_symbol(seqs: Sequence[np.ndarray], n_states: int, n_iter: int) -> Any:
-    from mimetic.hmm import LeftRightHMM
 
     return LeftRightHMM(n_states, n_iter=n_iter).fit(list(seqs))
 
@@ -242,7 +243,6 @@ def evaluate_symbols(
     Raises:
         ConfigError: fewer than 2 classes, bad ``cv`` or ``window_frames``.
     """
-    from mimetic.hmm import HMMBank
 
     t_start = time.perf_counter()
     S = auto_states(ds) if n_states is None else int(n_states)
@@ -352,8 +352,6 @@ def evaluate_symbols(
 def _space_and_generation(ds: SequenceDataset, S: int, n_iter: int, n_dims: int,
                           seed: int) -> tuple[Any, dict[str, Any]]:
     """Space on all data (for the stress) and generation RMSE of each of its symbols [rad]."""
-    from mimetic.generation import triple_average
-    from mimetic.space import ProtoSymbolSpace
 
     rng = np.random.default_rng(seed)
     by = ds.by_label()
@@ -431,36 +429,3 @@ def format_report(result: dict[str, Any], *, data: str = "") -> str:
     t = result["timing_s"]
     lines.append(f"  time {t['total']:.1f} s ({t['hmm_fits']} HMM fits)")
     return "\n".join(lines)
-
-
-def main(args: argparse.Namespace) -> int:
-    """``mimetic eval symbols --data PATH [--json OUT] [--cv ...] [--states N] ...``.
-
-    ``PATH`` is anything :func:`mimetic.dataset.load_dataset` reads (class folders of
-    ``.beh`` / ``.npz``, PRECOG, labelled BVH, SBU pair lists, a folder of retargeted
-    ``.npz``); ``--no-cache``, ``--roles`` and ``--min-frames`` go to the mocap loaders.
-    """
-    options: dict[str, Any] = {"cache": not getattr(args, "no_cache", False)}
-    if getattr(args, "roles", None) is not None:
-        options["roles"] = args.roles
-    if getattr(args, "min_frames", None) is not None:
-        options["min_frames"] = args.min_frames
-    ds = load_dataset(args.data, **options)
-    n_iter = getattr(args, "iter", None)
-    result = evaluate_symbols(
-        ds,
-        cv=args.cv,
-        n_states=args.states,
-        window_frames=args.window_frames,
-        perturb=parse_perturb(args.perturb),
-        seed=args.seed,
-        n_iter=DEFAULT_ITER if n_iter is None else int(n_iter),
-    )
-    result["data"] = str(args.data)
-    print(format_report(result, data=str(args.data)))
-    if args.json_out:
-        out = Path(args.json_out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(result, indent=2) + "\n")
-        print(f"wrote {out}")
-    return 0
