@@ -3,7 +3,8 @@
 All measurements in one process, with ``time.perf_counter_ns`` after a warm-up:
 
 (a) scoring one 6-frame window (20-D) against N = 8, 16, 64, 256 random 20-state
-    left-to-right symbols with :class:`mimetic.symbols.hmm_bank.HMMBank` (free start), and the same with
+    left-to-right symbols with :class:`mimetic.symbols.hmm_bank.HMMBank` (free start), and the
+    same with
     hmmlearn: ``GaussianHMM.score`` looped over N models holding identical parameters
     (``startprob_`` uniform = the same free start). The scores are checked to agree.
 (b) one full recognition step on N = 16 symbols: bank scores, softmax weights, mu, Sigma and the

@@ -214,7 +214,8 @@ def to_sequence_dataset(
     min_frames: int = 2,
     joint_names: Sequence[str] | None = None,
 ):
-    """Labelled segments of retargeted motions as a :class:`mimetic.datasets.dataset.SequenceDataset`.
+    """Labelled segments of retargeted motions as a
+    :class:`~mimetic.datasets.dataset.SequenceDataset`.
 
     Every maximal run of frames with one label ``>= 0`` (not in ``skip_labels``) and at least
     ``min_frames`` frames becomes a sequence of joint angles (T_i, 20) [rad]; its label is the

@@ -71,7 +71,7 @@ def make_reference(spec: ReferenceSpec, seed: int) -> ReferenceSource:
 
 
 def make_imitation(spec: ScenarioSpec, seed: int, *, source: str | None = None) -> Any:
-    """The ``imitate`` reference of a scenario (a :class:`mimetic_scenarios.imitation.ImitationSession`).
+    """The ``imitate`` reference of a scenario (an ``ImitationSession``).
 
     Args:
         spec: a scenario whose reference kind is ``imitate``.

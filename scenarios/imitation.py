@@ -262,7 +262,8 @@ def add_secondary_motion(q: np.ndarray, support: np.ndarray, rng: np.random.Gene
 def imitation_demonstrations(cfg: ImitationConfig) -> dict[str, list[np.ndarray]]:
     """The robot's training demonstrations: ``cfg.n_train`` varied ones per pattern [rad].
 
-    Random amplitude and speed as in ``mimetic demo`` (:func:`mimetic_scenarios.demo.sample_varied`),
+    Random amplitude and speed as in ``mimetic demo``
+    (:func:`mimetic_scenarios.demo.sample_varied`),
     plus the secondary arm motion of :func:`add_secondary_motion`.
     """
 

@@ -112,7 +112,7 @@ class ImitateStreamSpec:
 
 @dataclass(frozen=True)
 class ImitateSpec:
-    """The ``imitate`` reference (:mod:`mimetic_scenarios.imitation`): whom the robot imitates and how.
+    """The ``imitate`` reference (:mod:`mimetic_scenarios.imitation`): whom to imitate and how.
 
     ``source`` is a motion file, absolute or relative to ``$MIMETIC_DATA``; ``stream`` the
     live stream instead (exactly one of the two). A file run lasts the clip plus ``tail_s``

@@ -1,6 +1,7 @@
 """``mimetic eval symbols``: how well proto-symbols recognise and regenerate a dataset.
 
-Figures (all on the dataset given with ``--data``, loaded by :func:`mimetic.datasets.dataset.load_dataset`):
+Figures (all on the dataset given with ``--data``, loaded by
+:func:`mimetic_robot.datasets.load_dataset`):
 
 * ``loo_accuracy``: cross-validated whole-sequence accuracy. ``--cv sequence`` (default):
   leave one sequence out; ``--cv subject``: leave one subject out (grouping by

@@ -2,7 +2,8 @@
 
 All models' states are stacked into one ``(N*S, D)`` set of Gaussians; the emission
 log-densities of a window ``(W, D)`` for all ``N*S`` states are two matrix products
-(``(x - o)^2 @ W2 + (x - o) @ W1 + c``, see :func:`mimetic.symbols.hmm.emission_params`), and the banded
+(``(x - o)^2 @ W2 + (x - o) @ W1 + c``, see :func:`mimetic.symbols.hmm.emission_params`), and
+the banded
 log-space forward pass then runs once over the window, vectorised across ``(N, S)``. The cost is
 linear in the number of symbols ``N``.
 
