@@ -12,12 +12,12 @@ import pytest
 from mimetic.cli.commands import eval_symbols_main as main
 from mimetic.datasets.dataset import SequenceDataset, load_dataset
 from mimetic.errors import ConfigError
+from mimetic.evaluation.perturb import time_warp
 from mimetic.evaluation.symbols import (
     evaluate_symbols,
     parse_perturb,
     resample,
     time_normalised_mean,
-    time_warp,
 )
 
 KEYS = {"n_symbols", "loo_accuracy", "window_accuracy", "window_frames", "confusion",

@@ -2,7 +2,7 @@
 
 Target (issue): whole-segment accuracy >= 0.90 with one proto-symbol per strike class; the
 6-frame window accuracy is reported (measured 0.937 / 0.737 with the defaults, see
-``/work/notes/precog_eval.md``). The retargeting cache goes to ``tmp_path`` (a cold run:
+``docs/precog-eval.md``). The retargeting cache goes to ``tmp_path`` (a cold run:
 about 10 s of retargeting, then about 6 s of evaluation).
 """
 

@@ -192,7 +192,7 @@ def test_fit_matches_hmmlearn_equal_and_ragged_lengths(lengths):
 def test_estep_underflow_falls_back_to_exact_log_space(monkeypatch):
     # tight, far-apart states and a frame in the last state's region right after the start:
     # the scaled pass underflows and the block must be redone exactly in log space
-    import mimetic.symbols.hmm as H
+    import mimetic.symbols.hmm_passes as H
 
     rng = np.random.default_rng(13)
     S, D = 5, 20

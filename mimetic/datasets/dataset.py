@@ -1,4 +1,4 @@
-"""Labelled motion sequences for the symbol level, and the loader registry.
+"""Labelled motion sequences for the symbol level, and the built-in folder loaders.
 
 :class:`SequenceDataset` is what every symbol-level tool consumes: a list of (T_i, D) float
 arrays (joint angles [rad] in the robot's joint order, or any feature vectors), one label, one
@@ -6,27 +6,28 @@ subject and one unique name per sequence, a common frame period ``dt`` [s] and o
 dimension names. It is validated once, at construction (the boundary); the arrays are made
 read-only so a dataset cannot be altered behind its validation.
 
-:func:`load_dataset` dispatches a path to the first registered loader whose predicate accepts
-it. Built in:
+:func:`~mimetic.datasets.registry.load_dataset` (importable from here too) dispatches a path to
+the first registered loader whose predicate accepts it (:mod:`mimetic.datasets.registry`). This
+module registers the built-in ones:
 
 * ``class-folders``: a folder with one sub-folder per class, each holding ``.beh`` files
   (mimesis-model format) and/or retargeted ``.npz`` files (written by ``mimetic retarget``);
   the label is the sub-folder name.
 * ``beh-flat``: a folder of ``.beh`` files; the label is each file's ``#label``.
 
-Other formats plug in with one call to :func:`register_loader`. The motion-capture kinds
-(PRECOG, labelled BVH, SBU pair lists, folders of retargeted ``.npz``; retargeted to the robot
-and segmented by label, with an on-disk cache) are registered by :mod:`mimetic_robot.datasets`
-when it is imported (it needs the robot, which builds on this package, never the reverse);
-``mimetic_robot.datasets.load_dataset`` is this function with every loader registered.
+Other formats plug in with one call to :func:`~mimetic.datasets.registry.register_loader`. The
+motion-capture kinds (PRECOG, labelled BVH, SBU pair lists, folders of retargeted ``.npz``;
+retargeted to the robot and segmented by label, with an on-disk cache) are registered by
+:mod:`mimetic_robot.datasets` when it is imported (it needs the robot, which builds on this
+package, never the reverse); ``mimetic_robot.datasets.load_dataset`` is this function with every
+loader registered.
 """
 
 from __future__ import annotations
 
-import inspect
 import json
 import re
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +35,13 @@ import numpy as np
 
 from mimetic.datasets.beh import read_beh
 from mimetic.datasets.quirks import Quirk
+from mimetic.datasets.registry import (
+    load_dataset,
+    loader_for,
+    register_loader,
+    registered_loaders,
+    unregister_loader,
+)
 from mimetic.errors import DataFormatError, DataNotFoundError
 
 __all__ = [
@@ -334,83 +342,7 @@ def read_retargeted_npz(path: str | Path) -> dict[str, object]:
             "meta": dict(meta)}
 
 
-# -- registry ---------------------------------------------------------------------------------
-Predicate = Callable[[Path], bool]
-Loader = Callable[[Path], SequenceDataset]
-_LOADERS: list[tuple[str, Predicate, Loader]] = []
-def register_loader(name: str, predicate: Predicate, loader: Loader, *,
-                    first: bool = False) -> None:
-    """Register a dataset loader: ``loader(path)`` is used when ``predicate(path)`` is true.
-
-    Args:
-        name: unique loader name (shown in errors); re-registering a name replaces it.
-        predicate: cheap test of a path (suffix, folder layout); must not raise.
-        loader: reads the path into a :class:`SequenceDataset`.
-        first: try this loader before the ones already registered.
-    """
-    _LOADERS[:] = [entry for entry in _LOADERS if entry[0] != name]
-    entry = (name, predicate, loader)
-    if first:
-        _LOADERS.insert(0, entry)
-    else:
-        _LOADERS.append(entry)
-
-
-def unregister_loader(name: str) -> None:
-    """Remove the loader ``name`` (no error if it is not registered)."""
-    _LOADERS[:] = [entry for entry in _LOADERS if entry[0] != name]
-
-
-def registered_loaders() -> tuple[str, ...]:
-    """Names of the registered loaders, in the order they are tried."""
-    return tuple(name for name, _, _ in _LOADERS)
-
-
-def loader_for(path: str | Path) -> str | None:
-    """Name of the registered loader :func:`load_dataset` would use for ``path`` (or None)."""
-    p = Path(path)
-    for name, predicate, _loader in _LOADERS:
-        if predicate(p):
-            return name
-    return None
-
-
-def _accepted_options(loader: Loader, options: Mapping[str, object]) -> dict[str, object]:
-    """The entries of ``options`` that ``loader`` takes as keyword arguments."""
-    if not options:
-        return {}
-    try:
-        params = inspect.signature(loader).parameters
-    except (TypeError, ValueError):
-        return {}
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        return dict(options)
-    return {k: v for k, v in options.items() if k in params and k != "path"}
-
-
-def load_dataset(path: str | Path, **options: object) -> SequenceDataset:
-    """Load ``path`` with the first registered loader that accepts it.
-
-    Args:
-        path: dataset file or folder.
-        **options: loader options (e.g. ``cache=False``, ``roles="split"``,
-            ``min_frames=6`` of the :mod:`mimetic_robot.datasets` loaders); each loader gets the
-            ones its signature takes, the others are ignored (they concern other kinds).
-
-    Raises:
-        DataNotFoundError: ``path`` does not exist.
-        DataFormatError: no loader accepts it (the message lists the loaders).
-    """
-    p = Path(path)
-    if not p.exists():
-        raise DataNotFoundError(f"{p}: no such file or folder")
-    for _name, predicate, loader in _LOADERS:
-        if predicate(p):
-            return loader(p, **_accepted_options(loader, options))
-    raise DataFormatError("no dataset loader accepts this path; registered loaders: "
-                          + ", ".join(registered_loaders()), path=p)
-
-
+# -- built-in loaders -------------------------------------------------------------------------
 def _is_class_folders(p: Path) -> bool:
     if not p.is_dir():
         return False

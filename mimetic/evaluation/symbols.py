@@ -22,8 +22,9 @@ Figures (all on the dataset given with ``--data``, loaded by
   averaged frame by frame); per symbol and mean. For scale, ``demo_spread_*`` is the mean RMSE
   of the demonstrations themselves to that mean.
 * ``--perturb NOISE[,WARP]``: held-out sequences get Gaussian joint noise (std NOISE [rad])
-  and a random smooth monotone time warp of strength WARP (see :func:`time_warp`) before
-  recognition; training data are never perturbed.
+  and a random smooth monotone time warp of strength WARP (see
+  :func:`~mimetic.evaluation.perturb.time_warp`) before recognition; training data are never
+  perturbed. The report is formatted by :mod:`mimetic.evaluation.report`.
 
 **Fast, exact cross-validation.** The HMM training of :class:`~mimetic.symbols.hmm.LeftRightHMM` is
 deterministic (time-split initialisation, no randomness), and a class's proto-symbol depends
@@ -60,7 +61,7 @@ accuracy from 0.737 to 0.771, but would make the proto space a space of angles *
 velocities; not worth it. So the default stays plain joint angles [rad] (the proto-symbol
 space remains a space of robot joint trajectories, generation unchanged), with the
 length-based number of states: 0.937 whole-segment, 0.737 window accuracy. Nothing is tuned
-on the held-out subject. Figures: ``/work/notes/precog_eval.md``.
+on the held-out subject. Figures: ``docs/precog-eval.md``.
 
 Known caveat: datasets can contain identical sequences (mimesis_mdb: punch9 == punch10); they
 are kept (they are real files) and listed in ``quirks``; leaving one out leaves its twin in
@@ -71,13 +72,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from mimetic.datasets.dataset import SequenceDataset
 from mimetic.errors import ConfigError
+from mimetic.evaluation.perturb import Perturbation, parse_perturb, perturb_sequence
+from mimetic.evaluation.report import format_report
 from mimetic.symbols.generation import (
     resample,  # linear resampling on normalised time
     triple_average,
@@ -87,9 +89,7 @@ from mimetic.symbols.hmm_bank import HMMBank
 from mimetic.symbols.space import ProtoSymbolSpace
 
 __all__ = [
-    "Perturbation",
     "parse_perturb",
-    "time_warp",
     "perturb_sequence",
     "resample",
     "time_normalised_mean",
@@ -110,87 +110,11 @@ def auto_states(ds: SequenceDataset, *, cap: int = DEFAULT_STATES) -> int:
     return int(min(cap, max(2, int(med) // 3)))
 
 
-@dataclass(frozen=True)
-class Perturbation:
-    """Perturbation of held-out sequences.
-
-    Attributes:
-        noise: std of Gaussian joint noise [rad] (i.i.d. per frame and joint).
-        warp: strength of the random time warp (0 = none); see :func:`time_warp`.
-    """
-
-    noise: float = 0.0
-    warp: float = 0.0
-
-    def to_dict(self) -> dict[str, float]:
-        """JSON form."""
-        return {"noise": self.noise, "warp": self.warp}
-
-
-def parse_perturb(text: str | None) -> Perturbation | None:
-    """Parse ``"NOISE[,WARP]"`` (e.g. ``"0.05,0.2"``); None or empty -> None.
-
-    Raises:
-        ConfigError: not one or two non-negative finite numbers.
-    """
-    if text is None or not str(text).strip():
-        return None
-    parts = [p.strip() for p in str(text).split(",")]
-    if len(parts) > 2:
-        raise ConfigError(f"expected NOISE[,WARP], got {text!r}", field="--perturb")
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        raise ConfigError(f"expected numbers NOISE[,WARP] (rad, strength), got {text!r}",
-                          field="--perturb") from None
-    if any(not np.isfinite(v) or v < 0 for v in vals):
-        raise ConfigError(f"expected non-negative finite numbers, got {text!r}",
-                          field="--perturb")
-    return Perturbation(noise=vals[0], warp=vals[1] if len(vals) > 1 else 0.0)
-
-
 def time_normalised_mean(seqs: Sequence[np.ndarray], n_frames: int | None = None) -> np.ndarray:
     """Mean of ``seqs`` after resampling each to ``n_frames`` (default: mean length)."""
     if n_frames is None:
         n_frames = int(round(float(np.mean([s.shape[0] for s in seqs]))))
     return np.mean([resample(s, n_frames) for s in seqs], axis=0)
-
-
-def time_warp(x: np.ndarray, rng: np.random.Generator, strength: float) -> np.ndarray:
-    """Random smooth monotone time warp of ``x`` (T, D).
-
-    The playback rate is ``exp(strength * r(s))`` along the normalised time ``s`` in [0, 1],
-    with ``r`` a random sum of three low-frequency sinusoids (unit-scale, random phases), so
-    the warp is smooth and strictly monotone; the overall duration also changes by a factor
-    ``exp(strength * u)``, ``u ~ U(-1, 1)`` (at least 2 frames are kept). Frames are linearly
-    interpolated. ``strength = 0`` returns a copy.
-    """
-    x = np.asarray(x, dtype=np.float64)
-    if strength <= 0:
-        return x.copy()
-    T = x.shape[0]
-    n_out = max(2, int(round(T * np.exp(strength * rng.uniform(-1.0, 1.0)))))
-    s = np.linspace(0.0, 1.0, 256)
-    amp = rng.standard_normal(3) / np.sqrt(3.0)
-    phase = rng.uniform(0.0, 2 * np.pi, 3)
-    r = sum(a * np.sin(2 * np.pi * (k + 1) * s / 2 + p) for k, (a, p) in
-            enumerate(zip(amp, phase, strict=True)))
-    rate = np.exp(strength * r)
-    phi = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s))])
-    phi /= phi[-1]
-    src = np.interp(np.linspace(0.0, 1.0, n_out), s, phi) * (T - 1)
-    i0 = np.clip(np.floor(src).astype(int), 0, max(T - 2, 0))
-    i1 = np.minimum(i0 + 1, T - 1)
-    f = (src - i0)[:, None]
-    return (1.0 - f) * x[i0] + f * x[i1]
-
-
-def perturb_sequence(x: np.ndarray, rng: np.random.Generator, p: Perturbation) -> np.ndarray:
-    """Time-warp (strength ``p.warp``) then add joint noise (std ``p.noise`` [rad])."""
-    y = time_warp(x, rng, p.warp)
-    if p.noise > 0:
-        y = y + rng.normal(0.0, p.noise, size=y.shape)
-    return y
 
 
 def _windows(x: np.ndarray, w: int) -> np.ndarray:
@@ -374,59 +298,3 @@ def _space_and_generation(ds: SequenceDataset, S: int, n_iter: int, n_dims: int,
     return space, {"per_symbol": per, "mean": float(np.mean(list(per.values()))),
                    "demo_spread_per_symbol": spread,
                    "demo_spread_mean": float(np.mean(list(spread.values())))}
-
-
-def _matrix_table(labels: Sequence[str], matrix: Sequence[Sequence[int]]) -> list[str]:
-    w = max(6, *(len(c) for c in labels)) + 1
-    lines = [" " * w + "".join(f"{c[:w - 1]:>{w}}" for c in labels)]
-    for c, row in zip(labels, matrix, strict=True):
-        lines.append(f"{c:<{w}}" + "".join(f"{v:>{w}d}" for v in row))
-    return lines
-
-
-def format_report(result: dict[str, Any], *, data: str = "") -> str:
-    """Readable table of an :func:`evaluate_symbols` result."""
-    conf = np.asarray(result["confusion"]["matrix"])
-    wconf = np.asarray(result["window_confusion"]["matrix"])
-    labels = result["confusion"]["labels"]
-    pert = result["perturb"]
-    pert_s = "none" if pert is None else f"noise {pert['noise']} rad, warp {pert['warp']}"
-    cv_s = {"sequence": "leave-one-sequence-out", "subject": "leave-one-subject-out"}.get(
-        result["cv"], result["cv"])
-    gen = result["generation_rmse"]
-    lines = [
-        f"mimetic eval symbols {data}".rstrip(),
-        f"  sequences {result['n_sequences']}, symbols {result['n_symbols']}, states "
-        f"{result['n_states']}, cv {cv_s} ({result['n_folds']} folds), perturb {pert_s}",
-        f"  loo_accuracy      {result['loo_accuracy']:.4f}  ({int(np.trace(conf))}/"
-        f"{int(conf.sum())} sequences)",
-        f"  window_accuracy   {result['window_accuracy']:.4f}  ({int(np.trace(wconf))}/"
-        f"{int(wconf.sum())} windows of {result['window_frames']} frames, every phase)",
-        f"  mds_stress        {result['mds_stress']:.4f}",
-        f"  generation_rmse   {gen['mean']:.4f} rad mean; "
-        + ", ".join(f"{k} {v:.3f}" for k, v in gen["per_symbol"].items()),
-        f"  (demonstrations' own RMSE to their mean: {gen['demo_spread_mean']:.4f} rad)",
-        "  confusion, whole sequences (rows true, columns predicted):",
-        *("    " + ln for ln in _matrix_table(labels, conf.tolist())),
-        "  confusion, windows (rows true, columns predicted):",
-        *("    " + ln for ln in _matrix_table(labels, wconf.tolist())),
-    ]
-    if result.get("per_fold"):
-        lines.append("  per held-out subject (whole-sequence accuracy / window accuracy):")
-        lines.extend(f"    {f['subject']:<16} {f['accuracy']:.3f} / {f['window_accuracy']:.3f}"
-                     f"  ({f['n_sequences']} sequences)" for f in result["per_fold"])
-        accs = [f["accuracy"] for f in result["per_fold"]]
-        lines.append(f"    min {min(accs):.3f}, mean {float(np.mean(accs)):.3f}, max "
-                     f"{max(accs):.3f}")
-    if result["errors"]:
-        lines.append("  misclassified: " + ", ".join(
-            f"{e['name']} -> {e['predicted']}" for e in result["errors"]))
-    if result["quirks"]:
-        kinds: dict[str, int] = {}
-        for q in result["quirks"]:
-            kinds[q["kind"]] = kinds.get(q["kind"], 0) + 1
-        lines.append("  data quirks: " + ", ".join(f"{k} x{v}" for k, v in kinds.items())
-                     + " (details in the JSON)")
-    t = result["timing_s"]
-    lines.append(f"  time {t['total']:.1f} s ({t['hmm_fits']} HMM fits)")
-    return "\n".join(lines)

@@ -2,10 +2,9 @@
 
 All models' states are stacked into one ``(N*S, D)`` set of Gaussians; the emission
 log-densities of a window ``(W, D)`` for all ``N*S`` states are two matrix products
-(``(x - o)^2 @ W2 + (x - o) @ W1 + c``, see :func:`mimetic.symbols.hmm.emission_params`), and
-the banded
-log-space forward pass then runs once over the window, vectorised across ``(N, S)``. The cost is
-linear in the number of symbols ``N``.
+(``(x - o)^2 @ W2 + (x - o) @ W1 + c``, see :func:`mimetic.symbols.hmm_passes.emission_params`),
+and the banded log-space forward pass then runs once over the window, vectorised across
+``(N, S)``. The cost is linear in the number of symbols ``N``.
 
 Models may have different numbers of states: shorter models are padded with unreachable states
 (emission ``-inf``, no transition into them), which changes no likelihood.
@@ -18,22 +17,22 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from mimetic.errors import DataFormatError, NotFittedError
-from mimetic.symbols.hmm import (
-    _BLOCK_BUDGET,
-    LeftRightHMM,
-    _blocks,
-    check_sequences,
+from mimetic.symbols.checks import check_sequences
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.hmm_passes import (
+    BLOCK_BUDGET,
+    EXP_CLIP,
     emission_params,
     forward_block,
     log_transitions,
     logsumexp_last,
+    padded_blocks,
 )
 
 __all__ = ["HMMBank", "START_MODES"]
 
 _RESCALE = 8  # renormalise the forward variables every this many frames
 _TINY = 1e-250  # below this, probability-domain mass is treated as underflowed
-_EXP_CLIP = -700.0  # exp() below about -708 takes the slow subnormal path
 
 START_MODES = ("uniform", "occupancy", "fixed")
 
@@ -150,7 +149,7 @@ class HMMBank:
         batch = logB.shape[1:-1]  # (B, N)
         mx = logB.max(axis=-1, keepdims=True)  # (W, B, N, 1)
         eB = logB - mx
-        np.maximum(eB, _EXP_CLIP, out=eB)
+        np.maximum(eB, EXP_CLIP, out=eB)
         np.exp(eB, out=eB)
         L = batch[0] * batch[1] * (S + 1)
         if W > 1:
@@ -240,7 +239,7 @@ class HMMBank:
             out = np.empty((B, self.n_symbols))
             if B == 0:
                 return out
-            per = max(1, _BLOCK_BUDGET // (W * self.n_symbols * self.n_states))
+            per = max(1, BLOCK_BUDGET // (W * self.n_symbols * self.n_states))
             for b0 in range(0, B, per):
                 chunk = window[b0:b0 + per]
                 nb = chunk.shape[0]
@@ -273,7 +272,7 @@ class HMMBank:
         N, S, D = self.n_symbols, self.n_states, self.dim
         out = np.empty((len(seqs), N))
         start = self._start[free_start]
-        for idx in _blocks(lengths, N * S + D):
+        for idx in padded_blocks(lengths, N * S + D):
             out[idx] = self._forward_rows([seqs[i] for i in idx], lengths[idx], start)
         if per_frame:
             out /= lengths[:, None]
@@ -299,7 +298,7 @@ class HMMBank:
         M = len(seqs)
         T = int(lengths[0])
         active = np.searchsorted(-lengths, -np.arange(T + 1), side="left")
-        tc = max(1, _BLOCK_BUDGET // (M * N * S))
+        tc = max(1, BLOCK_BUDGET // (M * N * S))
         for t0 in range(0, T, tc):
             t1 = min(T, t0 + tc)
             n0 = int(active[t0])
@@ -324,7 +323,7 @@ class HMMBank:
             for t0, t1, logB in self._emission_chunks(seqs, lengths):
                 mx = logB.max(axis=-1, keepdims=True)
                 eB = logB - mx
-                np.maximum(eB, _EXP_CLIP, out=eB)
+                np.maximum(eB, EXP_CLIP, out=eB)
                 np.exp(eB, out=eB)
                 mx = mx[..., 0]
                 for t in range(t0, t1):

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from mimetic.errors import DataFormatError
 
@@ -36,12 +37,9 @@ class MDSResult:
 
 
 def pairwise_distances(X: np.ndarray) -> np.ndarray:
-    """Euclidean distance matrix ``(N, N)`` of points ``X (N, k)``."""
+    """Euclidean distance matrix ``(N, N)`` of points ``X (N, k)`` (units of ``X``)."""
     X = np.asarray(X, dtype=np.float64)
-    sq = (X * X).sum(axis=1)
-    d2 = sq[:, None] + sq[None, :] - 2.0 * X @ X.T
-    np.fill_diagonal(d2, 0.0)
-    return np.sqrt(np.maximum(d2, 0.0))
+    return cdist(X, X)
 
 
 def kruskal_stress(dist: np.ndarray, coords: np.ndarray) -> float:

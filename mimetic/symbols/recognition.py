@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimetic.errors import DataFormatError
-from mimetic.symbols.hmm import check_sequence
+from mimetic.symbols.checks import check_sequence
 from mimetic.symbols.space import ProtoSymbolSpace
 
 __all__ = [

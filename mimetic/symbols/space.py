@@ -31,8 +31,9 @@ import numpy as np
 
 from mimetic import __version__
 from mimetic.errors import DataFormatError, ModelFileError
+from mimetic.symbols.checks import check_sequence, check_sequences
 from mimetic.symbols.distance import mds_distance, pseudo_distance
-from mimetic.symbols.hmm import LeftRightHMM, check_sequence, check_sequences
+from mimetic.symbols.hmm import LeftRightHMM
 from mimetic.symbols.hmm_bank import HMMBank
 from mimetic.symbols.mds import classical_mds
 
