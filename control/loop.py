@@ -29,10 +29,11 @@ from typing import Any
 import mujoco
 import numpy as np
 from mimetic_control.config import ControllerConfig
-from mimetic_control.controller import OTHER, PHASE_CODES, WholeBodyController
+from mimetic_control.controller import WholeBodyController
 from mimetic_control.measurement import Measurement, MujocoSensors
 from mimetic_control.metrics import MetricsRecorder
 from mimetic_control.reference import ReferenceSource
+from mimetic_control.support import OTHER, PHASE_CODES
 from mimetic_robot import model as robot_model
 
 NAMED_DIRECTIONS = {
@@ -104,6 +105,7 @@ def run_closed_loop(
     ctrl = WholeBodyController(cfg) if controller is None else controller
     if controller is not None:
         ctrl.reset()
+    sched = ctrl.schedule
     trunk = sensors.root_body
     act = sensors.act_idx
     n_ticks = int(round(duration * cfg.rates.wbc_hz))
@@ -170,9 +172,9 @@ def run_closed_loop(
                     f += p.force
             d.xfrc_applied[trunk, :3] = f
         # -- metrics
-        sides = ctrl.support_sides()
-        swing = OTHER[ctrl.stance] if ctrl.phase == "single" and ctrl.stance else None
-        rec.record(t, meas, sides, PHASE_CODES[ctrl.phase], swing, ctrl.q_smooth, q_cmd,
+        sides = sched.sides()
+        swing = OTHER[sched.stance] if sched.phase == "single" and sched.stance else None
+        rec.record(t, meas, sides, PHASE_CODES[sched.phase], swing, ctrl.q_smooth, q_cmd,
                    d.actuator_force[act], solve_s)
         # -- physics
         for _ in range(sub):  # self-contacts counted after every physics step
@@ -195,7 +197,7 @@ def run_closed_loop(
     stats = ctrl.failsafe.finish()
     metrics = rec.summary(stats, sim_t)
     metrics["late_decisions"] = late
-    metrics["aborted_lifts"] = ctrl.aborted_lifts
-    metrics["emergency_landings"] = ctrl.emergency_landings
+    metrics["aborted_lifts"] = sched.aborted_lifts
+    metrics["emergency_landings"] = sched.emergency_landings
     metrics["smoother_errors"] = ctrl.smoother.errors
     return RunResult(metrics=metrics, recorder=rec, controller=ctrl, q_cmd_log=log)

@@ -10,6 +10,7 @@ from mimetic_control.controller import WholeBodyController
 from mimetic_control.failsafe import FailSafe
 from mimetic_control.loop import run_closed_loop
 from mimetic_control.reference import ConstantReference
+from mimetic_control.wbc import WBCProblem, solve_wbc
 from mimetic_robot import model as robot_model
 
 
@@ -26,6 +27,26 @@ class NaNBurstReference:
             q[[2, 9, 15]] = np.nan
             self.calls_with_nan += 1
         return q, "double"
+
+
+class FailingSolve:
+    """The QP solve step with injected failures: once armed with ``fail(n)``, the next ``n``
+    calls raise (without solving, as an infeasible QP would) instead of calling
+    :func:`solve_wbc`. Passed to :class:`WholeBodyController` as its ``solve`` seam."""
+
+    def __init__(self) -> None:
+        self.remaining = 0
+        self.raised = 0
+
+    def fail(self, n: int) -> None:
+        self.remaining = n
+
+    def __call__(self, prob: WBCProblem) -> np.ndarray:
+        if self.remaining > 0:
+            self.remaining -= 1
+            self.raised += 1
+            raise RuntimeError("injected solver failure")
+        return solve_wbc(prob)
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +84,13 @@ def test_nan_measurement_is_held_and_counted(cfg) -> None:
 
 
 def test_forced_solver_failure_is_held_and_recovered(cfg) -> None:
-    ctrl = WholeBodyController(cfg)
+    solve = FailingSolve()
+    ctrl = WholeBodyController(cfg, solve=solve)
     armed = {"done": False}
 
     def hook(meas) -> None:
         if meas.t >= 0.5 and not armed["done"]:
-            ctrl.fail_next = 5
+            solve.fail(5)
             armed["done"] = True
 
     res = run_closed_loop(cfg, ConstantReference(robot_model.STAND_POSE), 1.5,
@@ -78,6 +100,7 @@ def test_forced_solver_failure_is_held_and_recovered(cfg) -> None:
     # the 5 failed ticks send exactly the last safe command
     for i in range(k, k + 5):
         np.testing.assert_array_equal(cmds[i], cmds[k - 1])
+    assert solve.raised == 5
     m = res.metrics
     assert m["qp_failures"] == 5
     assert m["resyncs"] == 5

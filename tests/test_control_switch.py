@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 from mimetic_control import controller as controller_mod
 from mimetic_control.config import load_config
-from mimetic_control.controller import LEGS, WholeBodyController
+from mimetic_control.controller import WholeBodyController
 from mimetic_control.loop import run_closed_loop
 from mimetic_control.reference import Segment, SegmentReference
+from mimetic_control.support import LEGS
 from mimetic_robot import model as robot_model
 from mimetic_robot import motions
 from mimetic_scenarios.batch import check_targets
@@ -50,7 +51,8 @@ def test_lift_cut_by_a_switch_keeps_the_com_over_the_stance_sole(monkeypatch) ->
     orig = controller_mod.set_posture
 
     def spy(prob, q):  # noqa: ANN001 - test spy
-        log.append((ctrl.phase, ctrl.label, ctrl.stance, np.array(q)))
+        sched = ctrl.schedule
+        log.append((sched.phase, sched.label, sched.stance, np.array(q)))
         orig(prob, q)
 
     monkeypatch.setattr(controller_mod, "set_posture", spy)
