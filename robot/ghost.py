@@ -30,7 +30,9 @@ from typing import Any
 
 import numpy as np
 from mimetic_robot import model as robot_model
-from mimetic_robot.retarget import REQUIRED_JOINTS, RetargetResult
+from mimetic_robot.person_geometry import REQUIRED_JOINTS
+from mimetic_robot.retarget_result import RetargetResult
+from mimetic_robot.rotations import rot_z
 
 from mimetic.errors import DataFormatError
 
@@ -119,11 +121,6 @@ def _quat_z_to(d: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _rotz(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _quat_to_rot(q: np.ndarray) -> np.ndarray:
     w, x, y, z = q
     return np.array([
@@ -167,7 +164,7 @@ class GhostPlayer:
         s = float(result.meta.get("scale", 1.0))
         R0 = _quat_to_rot(result.root_quat[0])
         yaw0 = math.atan2(R0[1, 0], R0[0, 0])
-        self.turn = _rotz(-yaw0)
+        self.turn = rot_z(-yaw0)
         pts = _points(p) * s
         hips0 = pts[0, _MID_HIP].copy()
         hips0[2] = 0.0

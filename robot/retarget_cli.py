@@ -22,8 +22,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from mimetic_robot.ghost import render_video
-from mimetic_robot.retarget import Retargeter, quality_stats
+from mimetic_robot.retarget import Retargeter
 from mimetic_robot.retarget_io import save_retargeted
+from mimetic_robot.retarget_result import quality_stats
 
 from mimetic.errors import DataFormatError
 from mimetic.mocap.pairs import iter_pairs

@@ -8,9 +8,9 @@ File format (``format_version`` 1), arrays in one ``.npz`` (no pickle):
 ``joint_names``     (20,) str    :data:`mimetic_robot.model.JOINT_NAMES`
 ``labels``          (T,) i8      per-frame label, -1 = unlabelled
 ``label_names_json`` () str      JSON object ``{"<label>": "<name>"}``
-``quality``         (T,) f8      mean ``1 - cos`` limb direction error (see :mod:`.retarget`)
+``quality``         (T,) f8      mean ``1 - cos`` limb direction error (:mod:`.retarget_result`)
 ``flags``           (T,) i8      bit flags: 1 bridged, 2 outlier, 4 joint-limit clamped
-``limb_error``      (T, 8) f8    per-limb ``1 - cos`` error (:data:`.retarget.LIMBS` order)
+``limb_error``      (T, 8) f8    per-limb ``1 - cos`` error (:data:`.person_geometry.LIMBS` order)
 ``root_quat``       (T, 4) f8    trunk orientation in the source world (w, x, y, z)
 ``root_pos``        (T, 3) f8    trunk position [m], source world scaled to the robot
 ``meta_json``       () str       JSON object: ``format_version``, ``source``, ``subject``,
@@ -35,7 +35,8 @@ from pathlib import Path
 
 import numpy as np
 from mimetic_robot import model as robot_model
-from mimetic_robot.retarget import LIMBS, RetargetResult
+from mimetic_robot.person_geometry import LIMBS
+from mimetic_robot.retarget_result import RetargetResult
 
 from mimetic.datasets.dataset import SequenceDataset
 from mimetic.errors import DataFormatError, ModelFileError

@@ -10,6 +10,7 @@ import json
 import os
 from pathlib import Path
 
+import mimetic_robot.datasets  # noqa: F401 (importing it registers the mocap loaders)
 import numpy as np
 import pytest
 
