@@ -17,7 +17,7 @@ from mimetic.mocap import (
     load_motion,
     parse_bvh,
 )
-from mimetic.mocap.skeleton import quat_multiply
+from mimetic.mocap.rotations import quat_multiply
 
 SIMPLE = """HIERARCHY
 ROOT hips

@@ -7,7 +7,7 @@ import pytest
 
 from mimetic.errors import DataFormatError
 from mimetic.mocap import CANONICAL_JOINTS, CANONICAL_MAPS, SkeletonMotion, yup_to_zup
-from mimetic.mocap.skeleton import quat_multiply, quat_slerp
+from mimetic.mocap.rotations import quat_multiply, quat_slerp
 
 
 def _motion(n_t: int = 10, n_j: int = 3, **kw) -> SkeletonMotion:

@@ -18,7 +18,8 @@ from mimetic.errors import DataFormatError
 from mimetic.mocap.skeleton import SkeletonMotion
 from mimetic.stream.cli import load_stream_motion
 from mimetic.stream.receiver import StreamReceiver
-from mimetic.stream.sender import StreamSender, load_skeleton_npz, save_skeleton_npz
+from mimetic.stream.sender import StreamSender
+from mimetic.stream.skeleton_npz import load_skeleton_npz, save_skeleton_npz
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -16,8 +16,11 @@ import pytest
 from mimetic.errors import ConfigError
 from mimetic.mocap.skeleton import SkeletonMotion
 from mimetic.stream import protocol as P
-from mimetic.stream.receiver import SkeletonStreamSource, StreamReceiver
-from mimetic.stream.sender import LossyChannel, StreamSender, UdpTransport, resolve_host
+from mimetic.stream.lossy import LossyChannel
+from mimetic.stream.receiver import StreamReceiver
+from mimetic.stream.sender import StreamSender
+from mimetic.stream.source import SkeletonStreamSource
+from mimetic.stream.transport import UdpTransport, resolve_host
 
 WAIT = 10.0  # [s] upper bound to wait for datagrams that are already sent (never reached)
 

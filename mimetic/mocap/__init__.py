@@ -1,20 +1,16 @@
 """Motion-capture import: every source becomes a :class:`SkeletonMotion`.
 
 World frame everywhere: right-handed, z up, metres (see :mod:`mimetic.mocap.skeleton`).
-Loaders: BVH (:mod:`~mimetic.mocap.bvh`), SBU Kinect Interaction ``.mat`` / raw text
+Loaders: BVH (:mod:`~mimetic.mocap.bvh`, file format in :mod:`~mimetic.mocap.bvh_format`,
+Bandai-Namco labels in :mod:`~mimetic.mocap.bandai`), SBU Kinect Interaction ``.mat`` / raw text
 (:mod:`~mimetic.mocap.kinect`), PRECOG CSV (:mod:`~mimetic.mocap.precog`), two-person pair
 lists (:mod:`~mimetic.mocap.pairs`), and :func:`load_motion` that picks the loader.
 """
 
-from mimetic.mocap.bvh import (
-    BVHData,
-    bandai_annotation,
-    format_bvh,
-    forward_kinematics,
-    load_bandai_bvh,
-    load_bvh,
-    parse_bvh,
-)
+from mimetic.mocap.bandai import bandai_annotation, load_bandai_bvh
+from mimetic.mocap.bvh import forward_kinematics, load_bvh
+from mimetic.mocap.bvh_format import BVHData, format_bvh, parse_bvh
+from mimetic.mocap.canonical import CANONICAL_JOINTS, CANONICAL_MAPS, CANONICAL_PARENTS
 from mimetic.mocap.kinect import (
     SBU_FPS,
     SBU_JOINTS,
@@ -46,13 +42,7 @@ from mimetic.mocap.precog import (
     precog_file_info,
 )
 from mimetic.mocap.registry import LOADERS, detect_format, load_motion
-from mimetic.mocap.skeleton import (
-    CANONICAL_JOINTS,
-    CANONICAL_MAPS,
-    CANONICAL_PARENTS,
-    SkeletonMotion,
-    yup_to_zup,
-)
+from mimetic.mocap.skeleton import SkeletonMotion, yup_to_zup
 
 __all__ = [
     "BVHData",

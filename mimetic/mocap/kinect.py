@@ -7,7 +7,7 @@ half turn about the vertical, so that a person facing the sensor faces +x. The o
 the sensor, which therefore looks along -x. In SBU the two people stand side by side across the
 image and face each other, i.e. along +-y in the world; no per-clip rotation is applied.
 
-SBU specifics (see ``/work/shared/data/SOURCES.md``):
+SBU specifics (see ``../shared/data/SOURCES.md``):
 
 - Coordinates are normalised per axis; metres by SBU's formula ``X = 1.28 - 2.56 x``,
   ``Y = 0.96 - 1.92 y``, ``Z = 1.28 z``, then :func:`kinect_to_world`.

@@ -3,7 +3,7 @@
 Formats (key: loader):
 
 - ``"bvh"``: :func:`mimetic.mocap.bvh.load_bvh` (``*.bvh`` or text starting ``HIERARCHY``).
-- ``"bandai"``: :func:`mimetic.mocap.bvh.load_bandai_bvh` (a ``*.bvh`` with a sibling
+- ``"bandai"``: :func:`mimetic.mocap.bandai.load_bandai_bvh` (a ``*.bvh`` with a sibling
   ``*.json`` holding ``"content"``, as in Bandai-Namco-Research-Motiondataset): BVH plus label.
 - ``"sbu_mat"``: :func:`mimetic.mocap.kinect.load_sbu_mat` (``*.mat``).
 - ``"sbu_text"``: :func:`mimetic.mocap.kinect.load_sbu_text` (lines of 91 comma-separated
@@ -21,7 +21,8 @@ from typing import Any
 
 from mimetic.errors import DataFormatError
 from mimetic.mocap._io import read_text
-from mimetic.mocap.bvh import load_bandai_bvh, load_bvh
+from mimetic.mocap.bandai import load_bandai_bvh
+from mimetic.mocap.bvh import load_bvh
 from mimetic.mocap.kinect import load_sbu_mat, load_sbu_text
 from mimetic.mocap.precog import load_precog
 from mimetic.mocap.skeleton import SkeletonMotion

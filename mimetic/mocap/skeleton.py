@@ -11,7 +11,8 @@ Conventions (shared by all loaders in :mod:`mimetic.mocap`):
   is NaN.
 - ``rotations[t, j]`` is the *local* rotation (relative to the parent joint frame; for a root,
   relative to the world frame) as a unit quaternion ``(w, x, y, z)`` with ``w >= 0``, or
-  ``rotations is None`` for point-cloud sources (Kinect).
+  ``rotations is None`` for point-cloud sources (Kinect); :mod:`mimetic.mocap.rotations`
+  computes with them.
 - ``parents[j]`` is the index of the parent joint, ``-1`` for a root (a forest, no cycles;
   BVH keeps parents before children, Kinect keeps the source's joint order). ``None`` if the
   source has no kinematic tree.
@@ -25,108 +26,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mimetic.errors import DataFormatError
-
-#: The common joint set used by retargeting. Every source maps a subset of its joints onto it
-#: (:data:`CANONICAL_MAPS`); joints a source lacks are omitted, never invented.
-CANONICAL_JOINTS: tuple[str, ...] = (
-    "head",
-    "neck",
-    "torso",
-    "pelvis",
-    "l_shoulder",
-    "l_elbow",
-    "l_wrist",
-    "r_shoulder",
-    "r_elbow",
-    "r_wrist",
-    "l_hip",
-    "l_knee",
-    "l_ankle",
-    "r_hip",
-    "r_knee",
-    "r_ankle",
+from mimetic.mocap.canonical import (
+    CANONICAL_JOINTS,
+    CANONICAL_MAPS,
+    CANONICAL_PARENTS,
+    detect_format,
 )
-
-#: Per source format: canonical joint -> source joint name. ``l_wrist`` is the wrist or, where
-#: the source only has a hand point, the hand; ``l_ankle`` likewise the ankle or foot point.
-CANONICAL_MAPS: dict[str, dict[str, str]] = {
-    # Bandai-Namco-Research-Motiondataset BVH (22 joints).
-    "bandai": {
-        "head": "Head",
-        "neck": "Neck",
-        "torso": "Chest",
-        "pelvis": "Hips",
-        "l_shoulder": "UpperArm_L",
-        "l_elbow": "LowerArm_L",
-        "l_wrist": "Hand_L",
-        "r_shoulder": "UpperArm_R",
-        "r_elbow": "LowerArm_R",
-        "r_wrist": "Hand_R",
-        "l_hip": "UpperLeg_L",
-        "l_knee": "LowerLeg_L",
-        "l_ankle": "Foot_L",
-        "r_hip": "UpperLeg_R",
-        "r_knee": "LowerLeg_R",
-        "r_ankle": "Foot_R",
-    },
-    # SBU Kinect Interaction, 15 joints (no pelvis point).
-    "sbu": {
-        "head": "head",
-        "neck": "neck",
-        "torso": "torso",
-        "l_shoulder": "left_shoulder",
-        "l_elbow": "left_elbow",
-        "l_wrist": "left_hand",
-        "r_shoulder": "right_shoulder",
-        "r_elbow": "right_elbow",
-        "r_wrist": "right_hand",
-        "l_hip": "left_hip",
-        "l_knee": "left_knee",
-        "l_ankle": "left_foot",
-        "r_hip": "right_hip",
-        "r_knee": "right_knee",
-        "r_ankle": "right_foot",
-    },
-    # Kinect for Windows SDK v1 (20 joints), e.g. PRECOG.
-    "kinect_v1": {
-        "head": "Head",
-        "neck": "ShoulderCenter",
-        "torso": "Spine",
-        "pelvis": "HipCenter",
-        "l_shoulder": "ShoulderLeft",
-        "l_elbow": "ElbowLeft",
-        "l_wrist": "WristLeft",
-        "r_shoulder": "ShoulderRight",
-        "r_elbow": "ElbowRight",
-        "r_wrist": "WristRight",
-        "l_hip": "HipLeft",
-        "l_knee": "KneeLeft",
-        "l_ankle": "AnkleLeft",
-        "r_hip": "HipRight",
-        "r_knee": "KneeRight",
-        "r_ankle": "AnkleRight",
-    },
-}
-
-#: Parent of each canonical joint in the canonical tree (``None`` for the root).
-CANONICAL_PARENTS: dict[str, str | None] = {
-    "pelvis": None,
-    "torso": "pelvis",
-    "neck": "torso",
-    "head": "neck",
-    "l_shoulder": "neck",
-    "l_elbow": "l_shoulder",
-    "l_wrist": "l_elbow",
-    "r_shoulder": "neck",
-    "r_elbow": "r_shoulder",
-    "r_wrist": "r_elbow",
-    "l_hip": "pelvis",
-    "l_knee": "l_hip",
-    "l_ankle": "l_knee",
-    "r_hip": "pelvis",
-    "r_knee": "r_hip",
-    "r_ankle": "r_knee",
-}
+from mimetic.mocap.rotations import quat_slerp
 
 #: The proper rotation taking Y-up source coordinates to the z-up world: (x, y, z) -> (z, x, y).
 YUP_TO_ZUP: np.ndarray = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -140,52 +46,6 @@ def yup_to_zup(p: np.ndarray) -> np.ndarray:
     """
     p = np.asarray(p, dtype=float)
     return p[..., [2, 0, 1]]
-
-
-def _quat_normalise(q: np.ndarray) -> np.ndarray:
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., :1] < 0.0, -q, q)
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of quaternions ``(..., 4)`` in (w, x, y, z) order."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
-
-
-def quat_slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Spherical interpolation between unit quaternions ``a`` and ``b`` (..., 4) at ``t`` (...)."""
-    t = np.asarray(t, dtype=float)[..., None]
-    dot = np.sum(a * b, axis=-1, keepdims=True)
-    b = np.where(dot < 0.0, -b, b)
-    dot = np.abs(dot).clip(max=1.0)
-    theta = np.arccos(dot)
-    sin = np.sin(theta)
-    small = sin < 1e-8
-    safe = np.where(small, 1.0, sin)
-    wa = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
-    wb = np.where(small, t, np.sin(t * theta) / safe)
-    return _quat_normalise(wa * a + wb * b)
-
-
-def detect_format(joint_names: Iterable[str]) -> str | None:
-    """Return the key of :data:`CANONICAL_MAPS` that best covers ``joint_names`` (or None)."""
-    names = set(joint_names)
-    best, best_n = None, 0
-    for key, mapping in CANONICAL_MAPS.items():
-        n = sum(1 for src in mapping.values() if src in names)
-        if n > best_n:
-            best, best_n = key, n
-    return best if best_n >= 4 else None
 
 
 @dataclass(frozen=True, eq=False)

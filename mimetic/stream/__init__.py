@@ -1,29 +1,28 @@
 """Live skeleton stream on loopback: ``MMSK`` UDP wire format, sender, receiver.
 
-- :mod:`mimetic.stream.protocol`: the versioned binary packet format (encode / decode).
+- :mod:`mimetic.stream.protocol`: the versioned binary packet format in one namespace; defined
+  in :mod:`~mimetic.stream.packets`, encoded by :mod:`~mimetic.stream.encoding`, decoded and
+  validated by :mod:`~mimetic.stream.decoding`.
 - :mod:`mimetic.stream.sender`: :class:`StreamSender` (real-time replay of a
-  SkeletonMotion) and :class:`LossyChannel` (seeded fault injection for tests).
+  SkeletonMotion) over a :mod:`~mimetic.stream.transport` (:class:`UdpTransport`), and
+  :class:`LossyChannel` (:mod:`~mimetic.stream.lossy`, seeded fault injection for tests);
+  :mod:`~mimetic.stream.skeleton_npz` is a minimal skeleton file to replay.
 - :mod:`mimetic.stream.receiver`: :class:`StreamReceiver` (threaded UDP receiver with
-  loss / duplicate / reorder / restart counting) and :class:`SkeletonStreamSource`
-  (per-tick frames for the decision loop).
+  loss / duplicate / reorder / restart counting, :mod:`~mimetic.stream.tracking`) handing out
+  :class:`ReceivedFrame` (:mod:`~mimetic.stream.received`), and :class:`SkeletonStreamSource`
+  (:mod:`~mimetic.stream.source`, per-tick frames for the decision loop).
 
-The format is documented in ``docs/stream-protocol.md`` and in the protocol module.
+The format is documented in ``docs/stream-protocol.md`` and in :mod:`mimetic.stream.packets`.
 """
 
-from mimetic.stream.protocol import (
-    MAX_PACKET_SIZE,
-    PROTOCOL_VERSION,
-    PacketError,
-    RejectReason,
-    decode,
-)
-from mimetic.stream.receiver import (
-    ReceivedFrame,
-    SkeletonStreamSource,
-    StreamReceiver,
-    StreamSample,
-)
-from mimetic.stream.sender import LossyChannel, StreamSender, UdpTransport
+from mimetic.stream.decoding import decode
+from mimetic.stream.lossy import LossyChannel
+from mimetic.stream.packets import MAX_PACKET_SIZE, PROTOCOL_VERSION, PacketError, RejectReason
+from mimetic.stream.received import ReceivedFrame
+from mimetic.stream.receiver import StreamReceiver
+from mimetic.stream.sender import StreamSender
+from mimetic.stream.source import SkeletonStreamSource, StreamSample
+from mimetic.stream.transport import UdpTransport
 
 __all__ = [
     "MAX_PACKET_SIZE",

@@ -11,14 +11,10 @@ from typing import TextIO
 
 from mimetic.errors import DataNotFoundError
 from mimetic.mocap.registry import load_motion
-from mimetic.stream.protocol import frame_packet_size
+from mimetic.stream.packets import frame_packet_size
 from mimetic.stream.receiver import StreamReceiver
-from mimetic.stream.sender import (
-    MotionLike,
-    StreamSender,
-    is_skeleton_npz,
-    load_skeleton_npz,
-)
+from mimetic.stream.sender import MotionLike, StreamSender
+from mimetic.stream.skeleton_npz import is_skeleton_npz, load_skeleton_npz
 
 
 def load_stream_motion(path: str | Path) -> MotionLike:

@@ -1,29 +1,21 @@
-"""Receiver of the ``MMSK`` skeleton stream and the per-tick source for the decision loop.
+"""Receiver of the ``MMSK`` skeleton stream: a UDP socket thread, its counters and frames.
 
 :class:`StreamReceiver` owns a UDP socket on loopback and a background thread that decodes
-every datagram, keeps the latest valid frame per person and counts what happened. Memory is
+every datagram, keeps the latest valid frame per person and counts what happened
+(:class:`~mimetic.stream.source.SkeletonStreamSource` serves its frames tick by tick). Memory is
 bounded (a fixed sequence window, a bounded latency sample, a bounded queue for
 :meth:`StreamReceiver.drain`); nothing a sender can put on the wire raises out of the loop.
 
 Counting rules (per sender session and person; sessions are identified by the header's
 random ``session`` id):
 
-- A FRAME is **accepted** (new) when its sequence number is ahead of the newest accepted one
-  (serial-number arithmetic, so the 2**32 wrap is handled). Only accepted frames become
+- FRAMEs are classified as **accepted**, **duplicate** or **reordered_stale**, and
+  **lost** frames counted, by :class:`~mimetic.stream.tracking.SequenceTracker` (the rules
+  are in :mod:`mimetic.stream.tracking`). Only accepted frames become
   :meth:`~StreamReceiver.latest`, are returned by :meth:`~StreamReceiver.poll_new` /
   :meth:`~StreamReceiver.drain`, and enter the latency and jitter statistics.
-- A FRAME whose sequence number was already seen (accepted or late) is a **duplicate**.
-- A FRAME older than the newest accepted one and not seen before is **reordered_stale**: it
-  arrived late; it is never used as new. (So are frames of an earlier, retired session, and
-  frames older than the tracking window of :data:`SEQ_WINDOW` sequence numbers.)
-- **lost** = frames that never arrived: for every session, ``(last - first + 1) - unique``
-  where ``first`` / ``last`` are the lowest / highest sequence numbers seen (``last`` also
-  includes the BYE's "one past the last frame sent", so trailing losses count when the BYE
-  arrives) and ``unique`` counts distinct sequence numbers that arrived, late ones included.
-  A late frame therefore *reduces* ``lost`` (it was delivered) while being counted in
-  ``reordered_stale``. Frames sent before the receiver's first packet are not counted.
 - A datagram that does not decode, or a frame that contradicts a known schema, is
-  **rejected** and counted by :class:`~mimetic.stream.protocol.RejectReason`.
+  **rejected** and counted by :class:`~mimetic.stream.packets.RejectReason`.
 - A packet with a new session id **restarts** tracking (counted in ``restarts``; the first
   session is not a restart). The previous session's loss count is kept in the totals.
 
@@ -39,137 +31,30 @@ import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from mimetic.errors import ConfigError
-from mimetic.stream import protocol as P
-from mimetic.stream.sender import resolve_host
+from mimetic.stream.decoding import decode
+from mimetic.stream.packets import (
+    Bye,
+    Frame,
+    Hello,
+    Packet,
+    PacketError,
+    RejectReason,
+    joint_set_id,
+)
+from mimetic.stream.received import ReceivedFrame, Schema
+from mimetic.stream.tracking import SequenceTracker
+from mimetic.stream.transport import resolve_host
 
 log = logging.getLogger(__name__)
 
-SEQ_WINDOW = 4096
-"""Sequence numbers (behind the newest) whose arrival is remembered for duplicate checks."""
 LATENCY_SAMPLES = 8192
 """Latency samples kept for median / p95 (the maximum is kept over the whole run)."""
 RETIRED_SESSIONS = 16
 SCHEMAS_KEPT = 64
-
-
-@dataclass(frozen=True)
-class ReceivedFrame:
-    """An accepted skeleton frame.
-
-    Attributes:
-        positions: (J,3) float64 joint positions [m], NaN where not ``valid`` (the
-            SkeletonMotion convention; the wire carries 0 there). Read-only.
-        valid: (J,) bool.
-        joint_names: names from the HELLO schema (None until a HELLO of this joint set came).
-        seq: sequence number *unwrapped* to an unbounded int within its session (so it keeps
-            increasing across the 2**32 wrap); ``seq & 0xFFFFFFFF`` is the wire value.
-        session, person, joint_set, flags, frame_index: header / payload fields.
-        source_time: sender monotonic time since stream start [s].
-        send_time: sender wall time [s]; receive_time: receiver wall time [s] (time.time()).
-        receive_monotonic: receiver monotonic time at arrival [s] (for ages).
-    """
-
-    positions: np.ndarray = field(repr=False)
-    valid: np.ndarray = field(repr=False)
-    joint_names: tuple[str, ...] | None
-    seq: int
-    session: int
-    person: int
-    joint_set: int
-    flags: int
-    frame_index: int
-    source_time: float
-    send_time: float
-    receive_time: float
-    receive_monotonic: float
-
-    @property
-    def latency(self) -> float:
-        """Wall-clock receive time minus send time [s] (meaningful on one machine)."""
-        return self.receive_time - self.send_time
-
-
-@dataclass(frozen=True)
-class Schema:
-    """Joint names and rates announced by a HELLO."""
-
-    joint_names: tuple[str, ...]
-    fps: float
-    rate: float
-    n_frames: int
-    n_persons: int
-
-
-class SequenceTracker:
-    """Classifies the sequence numbers of one (session, person) stream; bounded memory.
-
-    ``classify(seq)`` returns ``("new" | "duplicate" | "stale", unwrapped_seq)``.
-    """
-
-    def __init__(self, window: int = SEQ_WINDOW) -> None:
-        self.window = window
-        self._seen = bytearray(window)
-        self.first: int | None = None  # lowest unwrapped seq seen
-        self.newest: int | None = None  # newest accepted unwrapped seq
-        self.end: int | None = None  # one past the last frame (from BYE), unwrapped
-        self.unique = 0
-
-    def _unwrap(self, seq: int) -> int:
-        assert self.newest is not None
-        return self.newest + P.seq_diff(seq, self.newest & P.U32_MASK)
-
-    def classify(self, seq: int) -> tuple[str, int]:
-        """Classify one FRAME sequence number (u32) and record it."""
-        w = self.window
-        if self.newest is None:
-            self.first = self.newest = seq
-            self._seen[seq % w] = 1
-            self.unique = 1
-            return "new", seq
-        u = self._unwrap(seq)
-        if u > self.newest:
-            gap = u - self.newest
-            if gap >= w:
-                self._seen[:] = bytes(w)
-            else:
-                for s in range(self.newest + 1, u):
-                    self._seen[s % w] = 0
-            self._seen[u % w] = 1
-            self.newest = u
-            self.unique += 1
-            return "new", u
-        if u == self.newest:
-            return "duplicate", u
-        if self.newest - u >= w:
-            return "stale", u  # too old to know: not counted as unique
-        if self._seen[u % w]:
-            return "duplicate", u
-        self._seen[u % w] = 1
-        self.unique += 1
-        assert self.first is not None
-        self.first = min(self.first, u)
-        return "stale", u
-
-    def mark_end(self, next_seq: int) -> None:
-        """Record a BYE: ``next_seq`` = one past the last frame the sender sent (u32)."""
-        if self.newest is None:
-            return
-        u = self._unwrap(next_seq)
-        if u > self.newest:
-            self.end = u if self.end is None else max(self.end, u)
-
-    @property
-    def lost(self) -> int:
-        """Frames in [first, last] that never arrived."""
-        if self.newest is None or self.first is None:
-            return 0
-        last = self.newest if self.end is None else max(self.newest, self.end - 1)
-        return max(0, last - self.first + 1 - self.unique)
 
 
 class _PersonState:
@@ -224,7 +109,7 @@ class StreamReceiver:
         self._sock.settimeout(poll_interval)
         self.host, self.port = self._sock.getsockname()
         self._expected = None if joint_names is None else tuple(joint_names)
-        self._expected_set = None if joint_names is None else P.joint_set_id(joint_names)
+        self._expected_set = None if joint_names is None else joint_set_id(joint_names)
         self._clock = clock
         self._lock = threading.Lock()
         self._cond = threading.Condition(self._lock)
@@ -305,13 +190,13 @@ class StreamReceiver:
         with self._cond:
             self._c["packets_received"] += 1
             try:
-                packet = P.decode(data)
+                packet = decode(data)
                 reason = self._apply(packet, now, wall)
-            except P.PacketError as exc:
+            except PacketError as exc:
                 reason = exc.reason
             except Exception:  # never let the loop die on a bug
                 log.exception("internal error handling a datagram")
-                reason = P.RejectReason.INTERNAL_ERROR
+                reason = RejectReason.INTERNAL_ERROR
             if reason is not None:
                 self._rejected[reason.value] += 1
             self._cond.notify_all()
@@ -332,9 +217,9 @@ class StreamReceiver:
         self._c["sessions"] += 1
         return True
 
-    def _apply(self, packet: P.Packet, now: float, wall: float) -> P.RejectReason | None:
+    def _apply(self, packet: Packet, now: float, wall: float) -> RejectReason | None:
         h = packet.header
-        if isinstance(packet, P.Hello):
+        if isinstance(packet, Hello):
             self._c["hello_received"] += 1
             if self._switch_session(h.session):
                 self._schemas[h.joint_set] = Schema(packet.joint_names, packet.fps,
@@ -344,20 +229,20 @@ class StreamReceiver:
                 while len(self._schemas) > SCHEMAS_KEPT:
                     self._schemas.popitem(last=False)
             return None
-        if isinstance(packet, P.Bye):
+        if isinstance(packet, Bye):
             self._c["bye_received"] += 1
             if self._switch_session(h.session):
                 self._state(h.person).tracker.mark_end(h.seq)
                 self._ended.add(h.person)
             return None
-        assert isinstance(packet, P.Frame)
+        assert isinstance(packet, Frame)
         if self._expected_set is not None and h.joint_set != self._expected_set:
-            return P.RejectReason.UNEXPECTED_JOINT_SET
+            return RejectReason.UNEXPECTED_JOINT_SET
         schema = self._schemas.get(h.joint_set)
         if schema is not None and len(schema.joint_names) != h.n_joints:
-            return P.RejectReason.SCHEMA_MISMATCH
+            return RejectReason.SCHEMA_MISMATCH
         if self._expected is not None and len(self._expected) != h.n_joints:
-            return P.RejectReason.SCHEMA_MISMATCH
+            return RejectReason.SCHEMA_MISMATCH
         self._c["frames_received"] += 1
         if not self._switch_session(h.session):
             self._c["reordered_stale"] += 1
@@ -493,83 +378,3 @@ class StreamReceiver:
             "latency_ms": latency,
             "jitter_ms": self._jitter * 1e3,
         }
-
-
-@dataclass(frozen=True)
-class StreamSample:
-    """What :meth:`SkeletonStreamSource.frame_at` returns.
-
-    ``age`` [s] = query time minus arrival time; ``is_new`` = not returned by an earlier
-    ``frame_at`` call.
-    """
-
-    frame: ReceivedFrame
-    age: float
-    is_new: bool
-
-    @property
-    def positions(self) -> np.ndarray:
-        """(J,3) joint positions [m]."""
-        return self.frame.positions
-
-    @property
-    def valid(self) -> np.ndarray:
-        """(J,) bool validity."""
-        return self.frame.valid
-
-
-class SkeletonStreamSource:
-    """Per-tick skeleton source for the decision loop, backed by a :class:`StreamReceiver`.
-
-    Args:
-        receiver: a started receiver.
-        timeout: a frame older than this [s] is not returned (the person is "lost").
-        person: which person's frames to serve.
-        clock: the time base of ``t`` in :meth:`frame_at` (default: the receiver's
-            monotonic clock, so ``t=None`` means "now").
-    """
-
-    def __init__(self, receiver: StreamReceiver, *, timeout: float = 0.25, person: int = 0,
-                 clock: Callable[[], float] | None = None) -> None:
-        if not timeout > 0:
-            raise ConfigError(f"timeout must be > 0 s, got {timeout}", field="timeout")
-        self.receiver = receiver
-        self.timeout = float(timeout)
-        self.person = person
-        self._clock = clock if clock is not None else receiver._clock
-        self._last: tuple[int, int] | None = None
-        self.timeouts = 0
-        self.ticks = 0
-
-    @property
-    def joint_names(self) -> tuple[str, ...] | None:
-        """Joint names of the latest frame (None if unknown yet)."""
-        frame = self.receiver.latest(self.person)
-        return None if frame is None else frame.joint_names
-
-    @property
-    def schema(self) -> Schema | None:
-        """HELLO schema (names, fps, rate) of the latest frame's joint set, if known."""
-        frame = self.receiver.latest(self.person)
-        return None if frame is None else self.receiver.schema(frame.joint_set)
-
-    def frame_at(self, t: float | None = None) -> StreamSample | None:
-        """Latest frame and its age at time ``t`` [s] (default now), or None if too old.
-
-        None is returned before the first frame or when the latest frame is older than
-        ``timeout`` (counted in ``timeouts``).
-        """
-        self.ticks += 1
-        t = self._clock() if t is None else t
-        frame = self.receiver.latest(self.person)
-        if frame is None:
-            self.timeouts += 1
-            return None
-        age = t - frame.receive_monotonic
-        if age > self.timeout:
-            self.timeouts += 1
-            return None
-        key = (frame.session, frame.seq)
-        is_new = key != self._last
-        self._last = key
-        return StreamSample(frame, max(0.0, age), is_new)
