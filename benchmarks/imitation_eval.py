@@ -23,9 +23,9 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from mimetic_robot.datasets import load_dataset
 from mimetic_scenarios.imitation import ImitationConfig, train_imitation_space
 
-from mimetic.datasets.dataset import load_dataset
 from mimetic.paths import dataset_dir
 from mimetic.symbols.recognition import StepwiseRecogniser
 

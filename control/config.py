@@ -2,7 +2,9 @@
 
 Every number the whole-body controller, the smoother, the balance feedback, the fail-safe and
 the closed loop use lives here, with its unit and valid range. Load with :func:`load_config`;
-any problem raises :class:`mimetic.errors.ConfigError` with file, key path and line.
+any problem raises :class:`mimetic.errors.ConfigError` with file, key path and line (the
+mechanism: :mod:`mimetic.config`; the same checks run on objects built in Python). Per-joint
+values are :class:`RobotJointValues`, which carries the robot's joint order.
 """
 
 from __future__ import annotations
@@ -10,13 +12,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from mimetic.config import JointValues, field, load, parse
+from mimetic_robot.model import JOINT_NAMES
+
+from mimetic.config import Config, JointValues, field, load, parse
 
 DEFAULT_CONFIG_PATH = Path(__file__).parent / "configs" / "default.yaml"
 
 
+class RobotJointValues(JointValues):
+    """Per-joint values in the robot's joint order (``mimetic_robot.model.JOINT_NAMES``)."""
+
+    names = JOINT_NAMES
+
+
 @dataclass(frozen=True)
-class Rates:
+class Rates(Config):
     """Loop rates."""
 
     physics_hz: float = field(lo=100.0, hi=10000.0, unit="Hz")
@@ -31,22 +41,22 @@ class Rates:
 
 
 @dataclass(frozen=True)
-class WeightedTask:
+class WeightedTask(Config):
     """A soft task: weight (relative, dimensionless; errors are in m or rad)."""
 
     weight: float = field(lo=0.0, hi=1e6)
 
 
 @dataclass(frozen=True)
-class PostureTask:
+class PostureTask(Config):
     """Joints task toward the (smoothed) reference q_ref."""
 
     weight: float = field(lo=0.0, hi=1e6)
-    joint_weights: JointValues = field(lo=0.0, hi=1e3)
+    joint_weights: RobotJointValues = field(lo=0.0, hi=1e3)
 
 
 @dataclass(frozen=True)
-class Tasks:
+class Tasks(Config):
     """Task weights of the whole-body QP (feet in support are hard, not weighted)."""
 
     posture: PostureTask
@@ -57,7 +67,7 @@ class Tasks:
 
 
 @dataclass(frozen=True)
-class SelfCollision:
+class SelfCollision(Config):
     """placo self-collision constraint over model.SELF_COLLISION_PAIRS."""
 
     enabled: bool
@@ -71,7 +81,7 @@ class SelfCollision:
 
 
 @dataclass(frozen=True)
-class Support:
+class Support(Config):
     """Support polygon and support switching."""
 
     com_margin_m: float = field(lo=0.0, hi=0.05, unit="m")
@@ -92,7 +102,7 @@ class Support:
 
 
 @dataclass(frozen=True)
-class Balance:
+class Balance(Config):
     """Feedback from the measured state (see mimetic_control.balance)."""
 
     trunk_kp: float = field(lo=0.0, hi=2.0)
@@ -104,16 +114,16 @@ class Balance:
 
 
 @dataclass(frozen=True)
-class Smoothing:
+class Smoothing(Config):
     """Ruckig jerk-limited smoothing of the reference (per joint)."""
 
-    max_velocity: JointValues = field(lo=1e-3, hi=100.0, unit="rad/s")
-    max_acceleration: JointValues = field(lo=1e-3, hi=10000.0, unit="rad/s^2")
-    max_jerk: JointValues = field(lo=1e-3, hi=1e6, unit="rad/s^3")
+    max_velocity: RobotJointValues = field(lo=1e-3, hi=100.0, unit="rad/s")
+    max_acceleration: RobotJointValues = field(lo=1e-3, hi=10000.0, unit="rad/s^2")
+    max_jerk: RobotJointValues = field(lo=1e-3, hi=1e6, unit="rad/s^3")
 
 
 @dataclass(frozen=True)
-class Limits:
+class Limits(Config):
     """Joint and velocity limits enforced in the QP."""
 
     joint_limits: bool
@@ -123,7 +133,7 @@ class Limits:
 
 
 @dataclass(frozen=True)
-class FailSafe:
+class FailSafe(Config):
     """Failure handling: hold last safe command, recover, give up."""
 
     max_consecutive_failures: int = field(lo=1, hi=100000)
@@ -131,7 +141,7 @@ class FailSafe:
 
 
 @dataclass(frozen=True)
-class Fall:
+class Fall(Config):
     """Fall detection thresholds."""
 
     min_trunk_height_m: float = field(lo=0.0, hi=2.0, unit="m")
@@ -139,7 +149,7 @@ class Fall:
 
 
 @dataclass(frozen=True)
-class MetricsConfig:
+class MetricsConfig(Config):
     """Metric tolerances."""
 
     joint_limit_tolerance_rad: float = field(lo=0.0, hi=0.5, unit="rad")
@@ -147,7 +157,7 @@ class MetricsConfig:
 
 
 @dataclass(frozen=True)
-class ControllerConfig:
+class ControllerConfig(Config):
     """The whole controller configuration (root of default.yaml)."""
 
     rates: Rates

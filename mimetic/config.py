@@ -1,32 +1,48 @@
-"""Schema-checked YAML -> frozen dataclasses (shared by controller configs and scenarios).
+"""One configuration mechanism: typed, frozen, checked config objects, from YAML or from Python.
 
-A schema is a frozen dataclass. Each field's type and ``metadata`` (made with :func:`spec`)
-say what the YAML may contain:
+Every config object of the project (controller, scenario, demo, imitation, and the interaction
+configs to come) is a frozen dataclass deriving from :class:`Config`. Each field's type and
+``metadata`` (made with :func:`field` / :func:`spec`) say what it may hold:
 
-- ``float`` / ``int`` / ``bool`` / ``str`` scalars, with ``lo``/``hi`` range (inclusive) and
-  ``choices`` for strings;
-- ``tuple[float, ...]`` vectors with ``length``;
-- :class:`JointValues`: a per-joint mapping ``{joint_name: value}`` with an optional ``default``
-  key (joints not listed take it; without ``default`` every joint must be listed), stored as a
-  tuple in ``JOINT_NAMES`` order;
+- ``float`` / ``int`` / ``bool`` / ``str`` scalars, with ``lo``/``hi`` range (inclusive),
+  ``gt`` (exclusive lower bound) and ``choices`` for strings;
+- ``tuple[float, ...]`` vectors with ``length`` (``tuple[float, float]`` implies length 2);
+- a :class:`JointValues` subclass that carries its joint names (``names``): a per-joint mapping
+  ``{joint_name: value}`` with an optional ``default`` key (joints not listed take it; without
+  ``default`` every joint must be listed), stored as a tuple in ``names`` order;
 - nested dataclasses (YAML mappings) and ``tuple[Dataclass, ...]`` (YAML lists of mappings);
-- ``X | None`` for optional values.
+- ``X | None`` for optional values;
+- an optional ``validate() -> (field, message) | None`` for checks across fields.
 
-Unknown keys, missing keys (fields without a default), wrong types and out-of-range values raise
-:class:`mimetic.errors.ConfigError` naming the file, the key path (``tasks.posture.weight``),
-the line (from ``yaml.compose`` marks) and what was expected. The file itself is parsed with
-``yaml.safe_load`` semantics (the composed node tree is constructed with ``SafeLoader``).
+The same checks run twice over, in the same code: :func:`parse` / :func:`load` (YAML text)
+and construction in Python (``DemoConfig(seed=3)``: :meth:`Config.__post_init__`). Unknown,
+duplicate and missing keys, wrong types and out-of-range values raise
+:class:`mimetic.errors.ConfigError` naming the file, the line and the key path
+(``tasks.posture.weight``) and what was expected; in Python, the class and the field. A field
+shared by several config classes is defined once and reused with :func:`field_like`.
+
+Why this validator and not pydantic v2: the line numbers come from the YAML node tree
+(``yaml.compose`` marks, which is also where duplicate keys are seen -- ``yaml.safe_load``
+silently keeps the last one); pydantic knows nothing of YAML and would need this same line
+mapping on top of its own error paths. It is no new dependency (PyYAML is needed anyway), and
+the result is plain frozen dataclasses whose attribute reads cost nothing in the controller's
+hot loop. Construction checks cost ~10-100 us per object; configs are built once per run.
+
+The file itself is parsed with ``yaml.safe_load`` semantics (``SafeLoader``).
 """
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
+import functools
 import math
+import numbers
 import types
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import yaml
 
@@ -34,34 +50,52 @@ from mimetic.errors import ConfigError
 
 T = TypeVar("T")
 
-#: Robot joint order (kept in sync with ``mimetic_robot.model.JOINT_NAMES``, see INTERFACES.md).
-JOINT_NAMES: tuple[str, ...] = (
-    "l_hip_yaw", "l_hip_roll", "l_hip_pitch", "l_knee", "l_ankle_pitch", "l_ankle_roll",
-    "r_hip_yaw", "r_hip_roll", "r_hip_pitch", "r_knee", "r_ankle_pitch", "r_ankle_roll",
-    "l_shoulder_pitch", "l_shoulder_roll", "l_shoulder_yaw", "l_elbow",
-    "r_shoulder_pitch", "r_shoulder_roll", "r_shoulder_yaw", "r_elbow",
-)
+#: set while :func:`parse` builds objects from already checked YAML values
+_FROM_YAML: contextvars.ContextVar[bool] = contextvars.ContextVar("_FROM_YAML", default=False)
+_MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
 class JointValues(tuple):
-    """Per-joint float values in ``JOINT_NAMES`` order (immutable tuple subclass)."""
+    """Per-joint float values in ``names`` order (immutable tuple subclass).
+
+    Subclass it with the joint names as a class attribute (``names = JOINT_NAMES``); the
+    validator reads the names from the field's type, so this module holds no joint list.
+    """
+
+    names: ClassVar[tuple[str, ...]] = ()
 
     def as_dict(self) -> dict[str, float]:
         """Return ``{joint_name: value}``."""
-        return dict(zip(JOINT_NAMES, self, strict=True))
+        return dict(zip(self.names, self, strict=True))
+
+
+class Config:
+    """Base of every config dataclass: the field checks run when an object is built.
+
+    ``@dataclass(frozen=True) class X(Config): ...``. Building ``X(...)`` in Python runs the
+    checks of :func:`parse` (type, range, choices, length, joint names, nested configs, then
+    ``validate()``) and raises :class:`~mimetic.errors.ConfigError` naming the class and the
+    field; numbers are stored as ``float`` / ``int`` and sequences as tuples, as from YAML.
+    Objects built by :func:`parse` are not checked twice.
+    """
+
+    def __post_init__(self) -> None:
+        if not _FROM_YAML.get():
+            check(self)
 
 
 def spec(
     *,
     lo: float | None = None,
     hi: float | None = None,
+    gt: float | None = None,
     choices: Sequence[str] | None = None,
     length: int | None = None,
     unit: str = "",
     doc: str = "",
 ) -> dict[str, Any]:
-    """Field metadata for the validator (``dataclasses.field(metadata=spec(...))``)."""
-    return {"lo": lo, "hi": hi, "choices": tuple(choices) if choices else None,
+    """Field metadata (``dataclasses.field(metadata=spec(...))``); bounds are in ``unit``."""
+    return {"lo": lo, "hi": hi, "gt": gt, "choices": tuple(choices) if choices else None,
             "length": length, "unit": unit, "doc": doc}
 
 
@@ -70,34 +104,59 @@ def field(default: Any = dataclasses.MISSING, **kw: Any) -> Any:
     return dataclasses.field(default=default, metadata=spec(**kw))
 
 
-# -- line numbers ------------------------------------------------------------------------------
+def field_like(cls: type, name: str, *, default: Any = dataclasses.MISSING) -> Any:
+    """Field ``name`` of config class ``cls`` again (same checks; shared fields are defined
+    once, in ``cls``), optionally with another default."""
+    f = {x.name: x for x in dataclasses.fields(cls)}[name]
+    value = f.default if default is dataclasses.MISSING else default
+    return dataclasses.field(default=value, metadata=f.metadata)
 
-def _line_map(node: yaml.Node | None, prefix: str = "", out: dict[str, int] | None = None
-              ) -> dict[str, int]:
-    """Map key paths (``a.b[2].c``) to 1-based line numbers of their values."""
-    out = {} if out is None else out
-    if node is None:
-        return out
-    if prefix not in out:
-        out[prefix] = node.start_mark.line + 1
-    if isinstance(node, yaml.MappingNode):
-        for k, v in node.value:
-            key = str(k.value)
-            path = f"{prefix}.{key}" if prefix else key
-            out[path] = k.start_mark.line + 1
-            _line_map(v, path, out)
-    elif isinstance(node, yaml.SequenceNode):
-        for i, v in enumerate(node.value):
-            path = f"{prefix}[{i}]"
-            out[path] = v.start_mark.line + 1
-            _line_map(v, path, out)
+
+# -- the YAML node tree: line numbers and duplicate keys ----------------------------------------
+
+def _line_map(node: yaml.Node | None, src: str | None) -> dict[str, int]:
+    """Map key paths (``a.b[2].c``) to 1-based lines; a key given twice is an error."""
+    out: dict[str, int] = {}
+    seen: set[int] = set()  # anchored nodes are walked once (aliases may be cyclic)
+    todo: list[tuple[yaml.Node, str]] = [] if node is None else [(node, "")]
+    while todo:
+        nd, prefix = todo.pop()
+        out.setdefault(prefix, nd.start_mark.line + 1)
+        if id(nd) in seen:
+            continue
+        seen.add(id(nd))
+        children: list[tuple[yaml.Node, str]] = []
+        if isinstance(nd, yaml.MappingNode):
+            first: dict[tuple[str, str], int] = {}
+            for k, v in nd.value:
+                scalar = isinstance(k, yaml.ScalarNode)
+                key = str(k.value) if scalar else "<complex key>"
+                path = f"{prefix}.{key}" if prefix else key
+                line = k.start_mark.line + 1
+                if scalar and k.tag != _MERGE_TAG:
+                    if (k.tag, k.value) in first:
+                        raise ConfigError(
+                            f"duplicate key {key!r} (first at line {first[k.tag, k.value]}): "
+                            "give every key once", path=src, line=line, field=path)
+                    first[k.tag, k.value] = line
+                out[path] = line
+                children.append((v, path))
+        elif isinstance(nd, yaml.SequenceNode):
+            for i, v in enumerate(nd.value):
+                path = f"{prefix}[{i}]"
+                out[path] = v.start_mark.line + 1
+                children.append((v, path))
+        todo.extend(reversed(children))  # depth first, in document order
     return out
 
 
 class _Ctx:
-    def __init__(self, path: str | None, lines: Mapping[str, int]) -> None:
+    """Where errors point: the file and its line map (YAML), or the class (Python)."""
+
+    def __init__(self, path: str | None, lines: Mapping[str, int], owner: str = "") -> None:
         self.path = path
         self.lines = lines
+        self.owner = owner
 
     def error(self, key: str, message: str) -> ConfigError:
         line = self.lines.get(key)
@@ -106,39 +165,54 @@ class _Ctx:
             while parent and line is None:
                 parent = parent.rsplit(".", 1)[0] if "." in parent else ""
                 line = self.lines.get(parent)
+        if self.owner:
+            message = f"{self.owner}: {message}"
         return ConfigError(message, path=self.path, line=line, field=key or "<root>")
 
 
+# -- value checks -------------------------------------------------------------------------------
+
 def _describe(meta: Mapping[str, Any], kind: str) -> str:
-    lo, hi, unit = meta.get("lo"), meta.get("hi"), meta.get("unit") or ""
+    lo, hi, gt, unit = meta.get("lo"), meta.get("hi"), meta.get("gt"), meta.get("unit") or ""
     unit_s = f" [{unit}]" if unit else ""
-    if lo is not None and hi is not None:
-        return f"{kind} in [{lo}, {hi}]{unit_s}"
+    low = f"[{lo}" if lo is not None else (f"({gt}" if gt is not None else None)
+    if low is not None and hi is not None:
+        return f"{kind} in {low}, {hi}]{unit_s}"
     if lo is not None:
         return f"{kind} >= {lo}{unit_s}"
+    if gt is not None:
+        return f"{kind} > {gt}{unit_s}"
     if hi is not None:
         return f"{kind} <= {hi}{unit_s}"
     return kind + unit_s
 
 
 def _check_range(x: float, meta: Mapping[str, Any], key: str, ctx: _Ctx, kind: str) -> None:
-    lo, hi = meta.get("lo"), meta.get("hi")
+    lo, hi, gt = meta.get("lo"), meta.get("hi"), meta.get("gt")
     if (lo is not None and x < lo) or (hi is not None and x > hi) or (
-        isinstance(x, float) and not math.isfinite(x)
-    ):
+        gt is not None and not x > gt) or (isinstance(x, float) and not math.isfinite(x)):
         raise ctx.error(key, f"value {x!r} out of range: expected {_describe(meta, kind)}")
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
 def _to_float(v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
+    if not _is_number(v):
         raise ctx.error(key, f"expected a number ({_describe(meta, 'float')}), got "
                              f"{type(v).__name__} {v!r}")
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:  # an integer too large for a float
+        raise ctx.error(key, f"value out of range: expected {_describe(meta, 'float')}"
+                        ) from None
     _check_range(x, meta, key, ctx, "float")
     return x
 
 
 def _convert(tp: Any, v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> Any:
+    """Check ``v`` against type ``tp`` and ``meta``; return it as stored (float, tuple...)."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -146,13 +220,17 @@ def _convert(tp: Any, v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> A
             return None
         return _convert(args[0], v, meta, key, ctx)
     if dataclasses.is_dataclass(tp):
+        if isinstance(v, tp):  # built in Python: checked by its own construction
+            return v
+        if ctx.owner:
+            raise ctx.error(key, f"expected a {tp.__name__}, got {type(v).__name__} {v!r}")
         return _build(tp, v, key, ctx)
-    if tp is JointValues:
-        return _joint_values(v, meta, key, ctx)
+    if isinstance(tp, type) and issubclass(tp, JointValues):
+        return _joint_values(tp, v, meta, key, ctx)
     if tp is float:
         return _to_float(v, meta, key, ctx)
     if tp is int:
-        if isinstance(v, bool) or not isinstance(v, int):
+        if not (isinstance(v, numbers.Integral) and not isinstance(v, bool)):
             raise ctx.error(key, f"expected an integer ({_describe(meta, 'int')}), got "
                                  f"{type(v).__name__} {v!r}")
         _check_range(v, meta, key, ctx, "int")
@@ -173,6 +251,8 @@ def _convert(tp: Any, v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> A
         if not isinstance(v, list | tuple):
             raise ctx.error(key, f"expected a list, got {type(v).__name__} {v!r}")
         n = meta.get("length")
+        if n is None and args and args[-1] is not Ellipsis:
+            n = len(args)
         if n is not None and len(v) != n:
             raise ctx.error(key, f"expected a list of {n} values, got {len(v)}")
         item_tp = args[0]
@@ -184,10 +264,19 @@ def _convert(tp: Any, v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> A
     raise TypeError(f"validator does not support type {tp!r} (field {key})")  # schema bug
 
 
-def _joint_values(v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> JointValues:
-    if isinstance(v, int | float) and not isinstance(v, bool):
+def _joint_values(tp: type[JointValues], v: Any, meta: Mapping[str, Any], key: str,
+                  ctx: _Ctx) -> JointValues:
+    names = tp.names
+    if not names:
+        raise TypeError(f"{tp.__name__} has no joint names (field {key})")  # schema bug
+    if _is_number(v):
         x = _to_float(v, meta, key, ctx)
-        return JointValues([x] * len(JOINT_NAMES))
+        return tp([x] * len(names))
+    if ctx.owner and isinstance(v, list | tuple):  # Python: values in ``names`` order
+        if len(v) != len(names):
+            raise ctx.error(key, f"expected {len(names)} values ({', '.join(names)}), "
+                                 f"got {len(v)}")
+        return tp(_to_float(x, meta, f"{key}.{n}", ctx) for n, x in zip(names, v, strict=True))
     if not isinstance(v, dict):
         raise ctx.error(key, "expected a mapping {joint_name: value} (optionally with "
                              f"'default'), got {type(v).__name__} {v!r}")
@@ -196,17 +285,33 @@ def _joint_values(v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> Joint
         default = _to_float(v["default"], meta, f"{key}.default", ctx)
     vals: list[float] = []
     for name in v:
-        if name != "default" and name not in JOINT_NAMES:
+        if name != "default" and name not in names:
             raise ctx.error(f"{key}.{name}", f"unknown joint name {name!r}; valid joint "
-                                             f"names: {', '.join(JOINT_NAMES)} (or 'default')")
-    for name in JOINT_NAMES:
+                                             f"names: {', '.join(names)} (or 'default')")
+    for name in names:
         if name in v:
             vals.append(_to_float(v[name], meta, f"{key}.{name}", ctx))
         elif default is not None:
             vals.append(default)
         else:
             raise ctx.error(key, f"missing joint {name!r} (list every joint or give 'default')")
-    return JointValues(vals)
+    return tp(vals)
+
+
+@functools.cache
+def _schema(cls: type) -> tuple[tuple[dataclasses.Field, Any], ...]:
+    """(field, resolved type) of every field of a config class (cached: classes are fixed)."""
+    hints = typing.get_type_hints(cls)
+    return tuple((f, hints[f.name]) for f in dataclasses.fields(cls))
+
+
+def _validate(obj: Any, prefix: str, ctx: _Ctx) -> None:
+    check_fn = getattr(obj, "validate", None)
+    if callable(check_fn):
+        problem = check_fn()
+        if problem:
+            bad_key, msg = problem
+            raise ctx.error(f"{prefix}.{bad_key}" if prefix else bad_key, msg)
 
 
 def _build(cls: type[T], data: Any, prefix: str, ctx: _Ctx) -> T:
@@ -214,29 +319,27 @@ def _build(cls: type[T], data: Any, prefix: str, ctx: _Ctx) -> T:
         raise ctx.error(prefix, f"expected a mapping with keys "
                                 f"{', '.join(f.name for f in dataclasses.fields(cls))}, "
                                 f"got {type(data).__name__} {data!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {f.name: (f, tp) for f, tp in _schema(cls)}
     for k in data:
         if k not in fields:
             path = f"{prefix}.{k}" if prefix else str(k)
             raise ctx.error(path, f"unknown key {k!r}; valid keys here: "
                                   f"{', '.join(fields)}")
     kwargs: dict[str, Any] = {}
-    for name, f in fields.items():
+    for name, (f, tp) in fields.items():
         path = f"{prefix}.{name}" if prefix else name
         if name not in data:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 raise ctx.error(prefix, f"missing key {path!r} (expected "
-                                        f"{_describe(f.metadata, _kind(hints[name]))})")
+                                        f"{_describe(f.metadata, _kind(tp))})")
             continue
-        kwargs[name] = _convert(hints[name], data[name], f.metadata, path, ctx)
-    obj = cls(**kwargs)
-    check = getattr(obj, "validate", None)
-    if callable(check):
-        problem = check()
-        if problem:
-            bad_key, msg = problem
-            raise ctx.error(f"{prefix}.{bad_key}" if prefix else bad_key, msg)
+        kwargs[name] = _convert(tp, data[name], f.metadata, path, ctx)
+    token = _FROM_YAML.set(True)
+    try:
+        obj = cls(**kwargs)
+    finally:
+        _FROM_YAML.reset(token)
+    _validate(obj, prefix, ctx)
     return obj
 
 
@@ -246,25 +349,49 @@ def _kind(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 
 
+def check(obj: Any) -> None:
+    """Run the field checks and ``validate()`` on a config object built in Python.
+
+    Stores each value as :func:`parse` would (``int`` -> ``float`` for float fields, lists ->
+    tuples, per-joint values -> the field's :class:`JointValues` type).
+
+    Raises:
+        ConfigError: naming the class and the field.
+    """
+    ctx = _Ctx(None, {}, owner=type(obj).__name__)
+    for f, tp in _schema(type(obj)):
+        v = getattr(obj, f.name)
+        new = _convert(tp, v, f.metadata, f.name, ctx)
+        if new is not v:
+            object.__setattr__(obj, f.name, new)
+    _validate(obj, "", ctx)
+
+
 def parse(cls: type[T], text: str, *, path: str | Path | None = None) -> T:
     """Parse YAML ``text`` into the frozen dataclass ``cls`` (see module doc).
 
     Raises:
-        ConfigError: garbled YAML, unknown/missing key, wrong type, out-of-range value.
+        ConfigError: garbled or empty YAML, unknown/duplicate/missing key, wrong type,
+            out-of-range value.
     """
     src = None if path is None else str(path)
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = None if mark is None else mark.line + 1
-        raise ConfigError(f"invalid YAML: {exc}", path=src, line=line) from None
-    except (ValueError, TypeError, RecursionError) as exc:  # e.g. odd scalars
-        raise ConfigError(f"invalid YAML: {exc}", path=src) from None
-    ctx = _Ctx(src, _line_map(node))
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        line = 1 if mark is None else mark.line + 1
+        raise ConfigError(f"invalid YAML: {exc}", path=src, line=line, field="<root>") from None
+    except (ValueError, TypeError, AttributeError, LookupError, ArithmeticError,
+            RecursionError) as exc:  # PyYAML's constructors on odd tagged scalars (``!!int``)
+        raise ConfigError(f"invalid YAML: {exc}", path=src, line=1, field="<root>") from None
+    ctx = _Ctx(src, _line_map(node, src))
     if data is None:
-        data = {}
+        what = "is empty" if node is None or node.value == "" else "holds only null"
+        keys = ", ".join(f.name for f in dataclasses.fields(cls))
+        raise ConfigError(f"the {'file' if src else 'YAML text'} {what}: expected a mapping "
+                          f"with keys {keys}", path=src, field="<root>",
+                          line=1 if node is None else node.start_mark.line + 1)
     return _build(cls, data, "", ctx)
 
 

@@ -32,7 +32,9 @@ from typing import Any
 
 import numpy as np
 from mimetic_robot.motions import PATTERN_NAMES, sample_demonstration
+from mimetic_scenarios.symbol_training import SymbolTrainingConfig
 
+from mimetic.config import field
 from mimetic.plotting.space import plot_space, plot_timeline
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
 from mimetic.symbols.space import ProtoSymbolSpace
@@ -47,42 +49,23 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class DemoConfig:
-    """What the demo runs.
+@dataclass(frozen=True, kw_only=True)
+class DemoConfig(SymbolTrainingConfig):
+    """What the demo runs: the training fields of :class:`SymbolTrainingConfig` (seed,
+    n_train = 8, amplitude, speed, variation, n_states, n_dims, n_iter, dt, span), plus:
 
     Attributes:
-        seed: master seed.
-        n_train: training demonstrations per pattern.
         n_test: held-out whole demonstrations per pattern (classification accuracy).
         stream_repeats: times each pattern appears in the held-out stream.
-        n_states: HMM states per proto-symbol.
-        n_dims: dimension of the proto-symbol space.
-        n_iter: Baum-Welch iterations.
-        span: recognition window span [s].
         step: recognition window step [s].
-        dt: frame period of the demonstrations [s].
-        amplitude: (min, max) of the random amplitude factor of each demonstration.
-        speed: (min, max) of the random speed factor of each demonstration.
-        variation: the motion library's variation level.
     """
 
-    seed: int = 0
-    n_train: int = 8
-    n_test: int = 3
-    stream_repeats: int = 2
-    n_states: int = 20
-    n_dims: int = 3
-    n_iter: int = 20
-    span: float = 0.18
-    step: float = 0.03
-    dt: float = 0.03
-    amplitude: tuple[float, float] = (0.8, 1.2)
-    speed: tuple[float, float] = (0.8, 1.25)
-    variation: float = 1.0
+    n_test: int = field(3, lo=1)
+    stream_repeats: int = field(2, lo=1)
+    step: float = field(0.03, gt=0.0, unit="s")
 
 
-def sample_varied(name: str, rng: np.random.Generator, cfg: DemoConfig) -> Any:
+def sample_varied(name: str, rng: np.random.Generator, cfg: SymbolTrainingConfig) -> Any:
     """One demonstration of pattern ``name`` with random amplitude and speed (see cfg)."""
 
     return sample_demonstration(

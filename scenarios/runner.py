@@ -26,7 +26,7 @@ from mimetic_control.reference import ConstantReference
 from mimetic_control.render import PassiveViewer, VideoRecorder
 from mimetic_robot import model as robot_model
 from mimetic_scenarios.build import controller_config, make_imitation, make_pushes, make_reference
-from mimetic_scenarios.imitation_video import GhostVideoRecorder
+from mimetic_scenarios.imitation.video import GhostVideoRecorder
 from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 
 from mimetic.config import to_dict

@@ -1,5 +1,9 @@
 """Scenario YAML schema (validated like the controller config: mimetic.config).
 
+The demonstration ranges of ``reference`` are those of
+:class:`mimetic_scenarios.symbol_training.SymbolTrainingConfig`, the ``imitate`` fields those
+of :class:`mimetic_scenarios.imitation.ImitationConfig` (defined once, there).
+
 Example::
 
     name: kick_left
@@ -25,7 +29,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mimetic.config import field, load
+from mimetic_scenarios.imitation.config import ImitationConfig
+from mimetic_scenarios.symbol_training import SymbolTrainingConfig, empty_range
+
+from mimetic.config import Config, field, field_like, load
 
 DIRECTION_NAMES = ("forward", "backward", "left", "right")
 PATTERN_NAMES = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kick_left",
@@ -33,7 +40,7 @@ PATTERN_NAMES = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kic
 
 
 @dataclass(frozen=True)
-class PushSpec:
+class PushSpec(Config):
     """A trunk push: impulse [N s] over duration [s] starting at time [s]."""
 
     time: float = field(lo=0.0, hi=3600.0, unit="s")
@@ -66,23 +73,23 @@ class PushSpec:
 
 
 @dataclass(frozen=True)
-class ReferenceSpec:
+class ReferenceSpec(Config):
     """What the decision loop plays."""
 
     kind: str = field(choices=("stand", "repeat", "switch_storm", "imitate"))
     patterns: tuple[str, ...] = field((), choices=PATTERN_NAMES)
-    amplitude: tuple[float, ...] = field((1.0, 1.0), lo=0.0, hi=2.0, length=2)
-    speed: tuple[float, ...] = field((1.0, 1.0), lo=0.2, hi=3.0, length=2)
-    variation: float = field(1.0, lo=0.0, hi=3.0)
+    amplitude: tuple[float, float] = field_like(SymbolTrainingConfig, "amplitude",
+                                                default=(1.0, 1.0))
+    speed: tuple[float, float] = field_like(SymbolTrainingConfig, "speed", default=(1.0, 1.0))
+    variation: float = field_like(SymbolTrainingConfig, "variation")
     gap_s: tuple[float, ...] = field((0.0, 0.0), lo=0.0, hi=10.0, length=2, unit="s")
     switch_interval_s: tuple[float, ...] = field((0.2, 1.0), lo=0.03, hi=30.0, length=2,
                                                  unit="s")
 
     def validate(self) -> tuple[str, str] | None:
-        for key in ("amplitude", "speed", "gap_s", "switch_interval_s"):
-            lo, hi = getattr(self, key)
-            if lo > hi:
-                return (key, f"range [{lo}, {hi}] is empty: expected [min, max] with min <= max")
+        problem = empty_range(self, ("amplitude", "speed", "gap_s", "switch_interval_s"))
+        if problem:
+            return problem
         if self.kind not in ("stand", "imitate") and not self.patterns:
             return ("patterns", f"kind {self.kind!r} needs at least one pattern "
                                 f"({', '.join(PATTERN_NAMES)})")
@@ -90,7 +97,7 @@ class ReferenceSpec:
 
 
 @dataclass(frozen=True)
-class PushSweepSpec:
+class PushSweepSpec(Config):
     """Bisection on the push impulse [N s] per direction (largest survived push)."""
 
     directions: tuple[str, ...] = field(DIRECTION_NAMES, choices=DIRECTION_NAMES)
@@ -102,7 +109,7 @@ class PushSweepSpec:
 
 
 @dataclass(frozen=True)
-class ImitateStreamSpec:
+class ImitateStreamSpec(Config):
     """The person from the live MMSK stream on 127.0.0.1:port (``mimetic stream serve``)."""
 
     port: int = field(47800, lo=0, hi=65535)
@@ -111,7 +118,7 @@ class ImitateStreamSpec:
 
 
 @dataclass(frozen=True)
-class ImitateSpec:
+class ImitateSpec(Config):
     """The ``imitate`` reference (:mod:`mimetic_scenarios.imitation`): whom to imitate and how.
 
     ``source`` is a motion file, absolute or relative to ``$MIMETIC_DATA``; ``stream`` the
@@ -122,11 +129,11 @@ class ImitateSpec:
     source: str = field("", doc="motion file: absolute or relative to $MIMETIC_DATA")
     stream: ImitateStreamSpec | None = field(None)
     tail_s: float = field(3.5, lo=0.0, hi=60.0, unit="s")
-    hysteresis: int = field(7, lo=1, hi=100)
-    perform: str = field("demonstration", choices=("demonstration", "generated"))
-    arm_swing: float = field(1.0, lo=0.0, hi=2.0, unit="rad")
-    min_var: float = field(0.03, lo=1e-8, hi=1.0, unit="rad^2")
-    n_train: int = field(16, lo=2, hi=200)
+    hysteresis: int = field_like(ImitationConfig, "hysteresis")
+    perform: str = field_like(ImitationConfig, "perform")
+    arm_swing: float = field_like(ImitationConfig, "arm_swing")
+    min_var: float = field_like(ImitationConfig, "min_var")
+    n_train: int = field_like(ImitationConfig, "n_train")
 
     def validate(self) -> tuple[str, str] | None:
         if bool(self.source) == (self.stream is not None):
@@ -135,7 +142,7 @@ class ImitateSpec:
 
 
 @dataclass(frozen=True)
-class ScenarioSpec:
+class ScenarioSpec(Config):
     """Root of a scenario YAML."""
 
     name: str = field()

@@ -10,8 +10,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mimetic_control.config import DEFAULT_CONFIG_PATH, ControllerConfig, load_config, parse_config
+from mimetic_robot.model import JOINT_NAMES
 
-from mimetic.config import JOINT_NAMES, to_dict
+from mimetic.config import to_dict
 from mimetic.errors import ConfigError
 
 TEXT = DEFAULT_CONFIG_PATH.read_text(encoding="utf-8")
@@ -33,10 +34,13 @@ def test_default_config_loads_and_is_frozen() -> None:
         cfg.rates.wbc_hz = 5.0  # type: ignore[misc]
 
 
-def test_joint_names_match_robot_model() -> None:
-    from mimetic_robot import model
+def test_joint_names_come_from_robot_model() -> None:
+    from mimetic_control.config import RobotJointValues
 
-    assert JOINT_NAMES == model.JOINT_NAMES
+    cfg = load_config()
+    assert type(cfg.smoothing.max_velocity) is RobotJointValues
+    assert RobotJointValues.names is JOINT_NAMES
+    assert list(cfg.smoothing.max_velocity.as_dict()) == list(JOINT_NAMES)
 
 
 def test_out_of_range_names_file_key_line_and_range(tmp_path: Path) -> None:

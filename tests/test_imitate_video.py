@@ -19,7 +19,7 @@ SCRIPT = textwrap.dedent('''
     from mimetic_robot.motions import sample_demonstration
     from mimetic_scenarios.imitation import (FileFeed, ImitationConfig, ImitationReference,
                                    robot_skeleton_motion, train_imitation_space)
-    from mimetic_scenarios.imitation_video import GhostVideoRecorder
+    from mimetic_scenarios.imitation.video import GhostVideoRecorder
 
     space = train_imitation_space(ImitationConfig())
     hold = np.repeat(STAND_POSE[None], 10, axis=0)

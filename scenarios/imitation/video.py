@@ -14,7 +14,9 @@ so that the person's first heading is +x, its first mid-hips point put at the ro
 position, its lowest ankle of the first frame at the robot's ankle height (0.03 m), and moved
 ``offset`` [m] sideways (default 0.5 m to the robot's left).
 
-The caller sets ``MUJOCO_GL`` (``egl`` headless) before MuJoCo is imported.
+Writing and closing the MP4 is :class:`mimetic_control.render.VideoRecorder`'s (this recorder
+adds the temporary file moved into place). The caller sets ``MUJOCO_GL`` (``egl`` headless)
+before MuJoCo is imported (importing this module imports it).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mimetic_control.render import VideoRecorder
 from mimetic_robot.ghost import GHOST_BONES, build_ghost_scene, ghost_points, pose_ghost
 from mimetic_robot.model import leg_geometry
 from mimetic_robot.retarget import REQUIRED_JOINTS, person_trunk_frames
@@ -35,8 +38,11 @@ from mimetic.errors import MimeticError
 __all__ = ["GhostVideoRecorder"]
 
 
-class GhostVideoRecorder:
+class GhostVideoRecorder(VideoRecorder):
     """Frame callback ``(model, data)`` for :func:`mimetic_control.loop.run_closed_loop`.
+
+    A :class:`~mimetic_control.render.VideoRecorder` that renders its own model (the robot
+    and the ghost) from a free camera instead of the simulated model's tracking camera.
 
     Args:
         path: output MP4 (written to a temporary name, moved into place by :meth:`close`).
@@ -48,15 +54,11 @@ class GhostVideoRecorder:
 
     def __init__(self, path: str | Path, person: Any, *, width: int = 640, height: int = 480,
                  fps: float = 30.0, offset: Sequence[float] = (0.0, 0.5, 0.0)) -> None:
-        self.path = Path(path)
+        super().__init__(path, width=int(width), height=int(height), fps=float(fps))
         self.person = person
-        self.width, self.height, self.fps = int(width), int(height), float(fps)
         self.offset = np.asarray(offset, dtype=float)
-        self.frames = 0
         self._model: Any = None
         self._data: Any = None
-        self._renderer: Any = None
-        self._writer: Any = None
         self._tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix or '.mp4'}")
         self._place: tuple[float, np.ndarray, np.ndarray, float] | None = None
         self._start_xy: np.ndarray | None = None
@@ -89,7 +91,6 @@ class GhostVideoRecorder:
         self._cam.distance, self._cam.azimuth, self._cam.elevation = 1.7, 160.0, -12.0
 
     def _placement(self, skeleton: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float]:
-
         J = {n: i for i, n in enumerate(REQUIRED_JOINTS)}
         p = np.asarray(skeleton, dtype=float)
         geo = leg_geometry()
@@ -144,13 +145,10 @@ class GhostVideoRecorder:
 
     def close(self) -> None:
         """Finish the MP4 (moved into place) and free the renderer."""
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+        wrote = self._writer is not None
+        super().close()
+        if wrote:
             if self.frames:
                 os.replace(self._tmp, self.path)
             else:
                 self._tmp.unlink(missing_ok=True)
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
