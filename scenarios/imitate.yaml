@@ -14,4 +14,4 @@ imitate:
   # stream: {port: 47800, connect_s: 10.0}   # instead of source: the live stream
   tail_s: 3.5                # keep running after the clip so the last pattern ends [s]
   hysteresis: 7              # consecutive active windows before a pattern starts
-  perform: demonstration     # or: generated (triple averaging of the proto-symbol)
+  perform: generated         # or: demonstration (a fresh procedural demonstration)

@@ -35,7 +35,7 @@ def test_yaml_validation(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="go together"):
         load_scenario(_write(tmp_path, no_block))
     with pytest.raises(ConfigError, match="perform"):
-        load_scenario(_write(tmp_path, GOOD.replace("perform: demonstration", "perform: dance")))
+        load_scenario(_write(tmp_path, GOOD.replace("perform: generated", "perform: dance")))
 
 
 def test_missing_source_names_mimetic_data(tmp_path: Path, monkeypatch) -> None:

@@ -141,6 +141,9 @@ class MotionGenerator:
         rng: random generator for the triple averaging.
         n_frames: common length of all patterns [frames] (phase-aligned on normalised time).
         n_q, n_o, n_t: triple-averaging counts (see :func:`triple_average`).
+        patterns, natural_frames: previously generated ``(N, n_frames, D)`` patterns and
+            their natural lengths ``(N,)`` [frames] (a saved model); given, nothing is
+            sampled.
 
     Attributes:
         patterns: ``(N, n_frames, D)`` cached symbol patterns.
@@ -157,6 +160,8 @@ class MotionGenerator:
         n_q: int = 10,
         n_o: int = 10,
         n_t: int = 3,
+        patterns: np.ndarray | None = None,
+        natural_frames: np.ndarray | None = None,
     ) -> None:
         if compensation.n_symbols != space.n_symbols:
             raise DataFormatError(
@@ -170,14 +175,23 @@ class MotionGenerator:
         self.rng = rng
         self.n_frames = int(n_frames)
         self.n_q, self.n_o, self.n_t = n_q, n_o, n_t
-        pats = []
-        natural = []
-        for m in space.models:
-            p = triple_average(m, rng, n_q=n_q, n_o=n_o, n_t=n_t)
-            natural.append(p.shape[0])
-            pats.append(resample(p, self.n_frames))
-        self.patterns = np.stack(pats)
-        self.natural_frames = np.asarray(natural, dtype=np.int64)
+        if patterns is None:
+            pats = []
+            natural = []
+            for m in space.models:
+                p = triple_average(m, rng, n_q=n_q, n_o=n_o, n_t=n_t)
+                natural.append(p.shape[0])
+                pats.append(resample(p, self.n_frames))
+            patterns, natural_frames = np.stack(pats), np.asarray(natural)
+        self.patterns = np.asarray(patterns, dtype=np.float64)
+        self.natural_frames = np.asarray(natural_frames, dtype=np.int64)
+        want = (space.n_symbols, self.n_frames, space.dim)
+        if self.patterns.shape != want or self.natural_frames.shape != (space.n_symbols,) or (
+            not np.isfinite(self.patterns).all() or (self.natural_frames < 1).any()
+        ):
+            raise DataFormatError(f"patterns must be finite {want} with natural_frames "
+                                  f"({space.n_symbols},) >= 1, got {self.patterns.shape} and "
+                                  f"{self.natural_frames.shape}", field="patterns")
 
     def weights(self, point: np.ndarray) -> np.ndarray:
         """Eq. 7 weights ``(N,)`` of a point ``(k,)``."""

@@ -232,17 +232,22 @@ def estep_block(
     if alpha is None:
         return _estep_block_log(logB, lengths, pad, log_stay, log_next, log_start, xi=xi)
     total = float(np.log(c).sum() + mx[~pad].sum())
-    gamma = alpha * beta
-    gamma[pad] = 0.0
-    if not np.isfinite(gamma).all():
+    # The scaled pass can overflow on long, sharply peaked sequences (inf * 0 = NaN): any
+    # non-finite statistic sends the whole block to the exact log-space pass, never on.
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        gamma = alpha * beta
+        gamma[pad] = 0.0
+        if not np.isfinite(gamma).all():
+            return _estep_block_log(logB, lengths, pad, log_stay, log_next, log_start, xi=xi)
+        xs = np.zeros(S)
+        xn = np.zeros(S - 1)
+        if xi and T > 1 and S > 1:
+            w = eB[1:] * beta[1:] / c[1:, :, None]  # (T-1, M, S)
+            w[pad[1:]] = 0.0
+            xs = np.einsum("tms,tms->s", alpha[:-1], w) * stay
+            xn = np.einsum("tms,tms->s", alpha[:-1, :, :-1], w[:, :, 1:]) * nxt
+    if not (np.isfinite(xs).all() and np.isfinite(xn).all()):
         return _estep_block_log(logB, lengths, pad, log_stay, log_next, log_start, xi=xi)
-    xs = np.zeros(S)
-    xn = np.zeros(S - 1)
-    if xi and T > 1 and S > 1:
-        w = eB[1:] * beta[1:] / c[1:, :, None]  # (T-1, M, S)
-        w[pad[1:]] = 0.0
-        xs = np.einsum("tms,tms->s", alpha[:-1], w) * stay
-        xn = np.einsum("tms,tms->s", alpha[:-1, :, :-1], w[:, :, 1:]) * nxt
     return total, gamma, xs, xn
 
 

@@ -127,6 +127,7 @@ class ProtoSymbolSpace:
         tol: float = 1e-4,
         min_var: float = 1e-4,
         rel_var_floor: float = 0.0,
+        end_in_last: bool = False,
         distance_samples: int = 0,
     ) -> ProtoSymbolSpace:
         """Train one HMM per name, the pseudo-distance matrix and the MDS coordinates.
@@ -134,7 +135,8 @@ class ProtoSymbolSpace:
         Args:
             sequences_by_name: ``{name: [(T_i, D) arrays]}`` demonstrations per motion.
             dt: frame period of the data [s].
-            n_states, n_iter, tol, min_var, rel_var_floor: see :class:`LeftRightHMM`.
+            n_states, n_iter, tol, min_var, rel_var_floor, end_in_last: see
+                :class:`LeftRightHMM`.
             n_dims: dimension ``k`` of the space.
             rng: random generator; used only when ``distance_samples > 0``.
             distance_samples: sequences sampled from each model and added to its training
@@ -164,14 +166,15 @@ class ProtoSymbolSpace:
             data.append(checked)
         models = [
             LeftRightHMM(n_states, n_iter=n_iter, tol=tol, min_var=min_var,
-                         rel_var_floor=rel_var_floor).fit(seqs)
+                         rel_var_floor=rel_var_floor, end_in_last=end_in_last).fit(seqs)
             for seqs in data
         ]
         bank = HMMBank(models)
         dist = pseudo_distance(models, data, n_samples=distance_samples, rng=rng, bank=bank)
         res = classical_mds(mds_distance(dist), n_dims)
         hyper = {"n_states": n_states, "n_iter": n_iter, "tol": tol, "min_var": min_var,
-                 "rel_var_floor": rel_var_floor, "distance_samples": distance_samples,
+                 "rel_var_floor": rel_var_floor, "end_in_last": end_in_last,
+                 "distance_samples": distance_samples,
                  "n_dims": n_dims}
         return cls(names, models, res.coords, dist, res.eigenvalues, res.stress, float(dt),
                    hyper=hyper)
@@ -381,7 +384,8 @@ def _from_arrays(arrays: dict[str, np.ndarray], path: Any) -> ProtoSymbolSpace:
         if (o < 0).any() or o.sum() <= 0:
             raise _fail(path, f"symbol {names[n]!r}: invalid state occupancy")
         hyper = meta.get("hyper") if isinstance(meta.get("hyper"), dict) else {}
-        kw = {key: hyper[key] for key in ("n_iter", "tol", "min_var", "rel_var_floor")
+        kw = {key: hyper[key] for key in ("n_iter", "tol", "min_var", "rel_var_floor",
+                                          "end_in_last")
               if key in hyper and isinstance(hyper[key], (int, float))}
         try:
             m = LeftRightHMM.from_params(stay[n, :s], means[n, :s], variances[n, :s],

@@ -24,15 +24,21 @@ last ``W_span`` = 180 ms (6 frames) window, recognises the window
 - a started pattern is played to its end (no switch mid-kick), then the robot holds the
   guard pose until the next decision.
 
-**What the robot performs.** ``perform="demonstration"`` (default): the robot's own motion
-primitive of the symbol, i.e. a fresh demonstration of the pattern the symbol was learned
-from (:func:`mimetic_robot.motions.sample_demonstration`, nominal amplitude and speed), with
-its support timeline (which foot carries the robot: the controller needs it for single support
-in kicks and the leg guard). ``perform="generated"``: the proto-symbol's own pattern by triple
-averaging (:func:`mimetic.symbols.generation.triple_average`, Appendix B), smoothed (5-frame moving
-average), blended to the guard pose at both ends, time-normalised to the length of a
-demonstration of the pattern, whose support labels are used on the same normalised time
-(the HMM carries no contact information).
+**What the robot performs.** ``perform="generated"`` (default): the recognised proto-symbol's
+own pattern, generated from the space (:mod:`mimetic_scenarios.imitation.repertoire`:
+:class:`~mimetic.symbols.generation.MotionGenerator`, Eq. 6 with all the weight on the
+symbol, triple averaging of Appendix B, at the symbol's natural duration; smoothed over 5
+frames and blended to the guard pose at both ends), with the support timeline read from its
+own forward-kinematics foot heights (:func:`mimetic_robot.support_schedule.support_from_motion`:
+the controller needs single support for kicks and the leg guard, and the HMM carries no
+contact information). Nothing of it comes from the procedural library at run time; the
+patterns are generated once when the loop is built (``default_rng([seed, 5])``), so a symbol
+is performed the same way every time. ``perform="demonstration"``: the robot's own motion
+primitive instead, a fresh demonstration of the pattern the symbol was learned from
+(:func:`mimetic_robot.motions.sample_demonstration`, nominal amplitude and speed) with the
+library's support labels. Every symbol's generated pattern through the controller, 10 seeds:
+``python -m mimetic_benchmarks.generated_patterns --space imitation`` (no fall, no
+self-contact, no limit violation).
 
 **Cross-domain recognition (the robot's space, a person's motion).** The proto-symbols are
 trained on the robot's own procedural patterns only (never on the person's clips). Trained
@@ -86,6 +92,7 @@ The package, one job a module (``mimetic_scenarios.imitation.<module>``):
 - ``training``: the robot's proto-symbol space (:func:`train_imitation_space`);
 - ``feeds``: the person (:class:`FileFeed`, :class:`StreamFeed`);
 - ``decision``: the decision loop (:class:`ImitationReference`);
+- ``repertoire``: the generated patterns it performs (:func:`performed_pattern`);
 - ``plots``: the timeline figure (:func:`plot_timeline`);
 - ``session``: the whole loop for a file or a stream (:func:`open_imitation`);
 - ``video``: the robot beside the person's ghost (``GhostVideoRecorder``).
@@ -109,6 +116,7 @@ from mimetic_scenarios.imitation.feeds import (
     robot_skeleton_motion,
 )
 from mimetic_scenarios.imitation.plots import plot_timeline
+from mimetic_scenarios.imitation.repertoire import imitation_generator, performed_pattern
 from mimetic_scenarios.imitation.session import ImitationSession, open_imitation
 from mimetic_scenarios.imitation.training import (
     add_secondary_motion,
@@ -128,6 +136,8 @@ __all__ = [
     "PerformedPattern",
     "counts_by_label",
     "plot_timeline",
+    "imitation_generator",
+    "performed_pattern",
     "add_secondary_motion",
     "imitation_demonstrations",
     "train_imitation_space",

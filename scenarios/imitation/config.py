@@ -39,9 +39,11 @@ class ImitationConfig(SymbolTrainingConfig):
             (7 windows = 210 ms: the symbol wins every window over 12 distinct frames;
             with 3, the Bandai punch clips start spurious kicks on 150-180 ms runs).
         idle: symbols that never start a pattern.
-        perform: ``"demonstration"`` or ``"generated"`` (module doc).
+        perform: ``"generated"`` (the symbol's pattern generated from the space, support from
+            its FK foot heights) or ``"demonstration"`` (a procedural library demonstration);
+            :mod:`mimetic_scenarios.imitation`.
         perform_variation: variation level of performed demonstrations (amplitude and speed
-            are nominal: 1).
+            are nominal: 1; ``perform="demonstration"`` only).
         normalise_posture: subtract the person's neutral posture (median of the first
             ``neutral_s`` seconds of retargeted frames) and add ``STAND_POSE`` before
             recognition (off by default; see the module doc).
@@ -61,7 +63,7 @@ class ImitationConfig(SymbolTrainingConfig):
     temperature: float = field(1.0, gt=0.0, unit="nats/frame")
     hysteresis: int = field(7, lo=1, hi=100)
     idle: tuple[str, ...] = field(IDLE_SYMBOLS, choices=PATTERN_NAMES)
-    perform: str = field("demonstration", choices=("demonstration", "generated"))
+    perform: str = field("generated", choices=("demonstration", "generated"))
     perform_variation: float = field_like(SymbolTrainingConfig, "variation", default=0.5)
     normalise_posture: bool = field(False)
     neutral_s: float = field(0.5, gt=0.0, unit="s")

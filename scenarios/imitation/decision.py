@@ -9,7 +9,9 @@ records the recognised windows (:class:`TimelineEntry`) and the performed patter
 (:class:`PerformedPattern`); :meth:`ImitationReference.write` saves them (JSON, and the figure
 of :func:`mimetic_scenarios.imitation.plots.plot_timeline`).
 
-Randomness: the performed patterns use ``default_rng([seed, 5])``.
+Randomness: the performed patterns use ``default_rng([seed, 5])`` (demonstrations: a fresh one
+each time; generated: the generator's patterns, drawn once when the loop is built, so a symbol
+is performed the same way every time).
 """
 
 from __future__ import annotations
@@ -26,12 +28,13 @@ import numpy as np
 from mimetic_control.reference import sample_frames
 from mimetic_robot.model import STAND_POSE
 from mimetic_robot.motions import PATTERN_NAMES, sample_demonstration
+from mimetic_scenarios.generated import GeneratedPattern
 from mimetic_scenarios.imitation.config import ImitationConfig
 from mimetic_scenarios.imitation.feeds import PersonFeed, PersonFrame
 from mimetic_scenarios.imitation.plots import plot_timeline
+from mimetic_scenarios.imitation.repertoire import imitation_generator, performed_pattern
 
 from mimetic.errors import ConfigError
-from mimetic.symbols.generation import triple_average
 from mimetic.symbols.recognition import StepwiseRecogniser
 from mimetic.symbols.space import ProtoSymbolSpace
 
@@ -86,6 +89,8 @@ class ImitationReference:
         performed: started patterns (:class:`PerformedPattern`).
         pattern: name of what the robot is doing now ("guard" between patterns).
         latest: the person's last frame (for the ghost), or None.
+        repertoire: ``perform="generated"``: the generated pattern of every non-idle symbol
+            (:func:`~mimetic_scenarios.imitation.repertoire.performed_pattern`), by name.
     """
 
     def __init__(self, space: ProtoSymbolSpace, feed: PersonFeed,
@@ -106,6 +111,11 @@ class ImitationReference:
         self._neutral: np.ndarray | None = None
         self._stand = np.asarray(STAND_POSE, dtype=float)
         self._rng = np.random.default_rng([self.cfg.seed, 5])
+        self.repertoire: dict[str, GeneratedPattern] = {}
+        if self.cfg.perform == "generated":  # generated once, off the decision ticks
+            gen = imitation_generator(space, self._rng)
+            self.repertoire = {n: performed_pattern(gen, k) for k, n in enumerate(space.names)
+                               if n not in self.cfg.idle}
         self._cand: str | None = None
         self._count = 0
         self._playing: _Playing | None = None
@@ -120,22 +130,13 @@ class ImitationReference:
 
     # -- what the robot performs ---------------------------------------------------------------
     def _pattern(self, name: str, start: float) -> _Playing:
+        if self.cfg.perform == "generated":  # the symbol's generated pattern, FK support
+            g = self.repertoire[name]
+            return _Playing(name=name, start=start, q=g.q, support=g.support, dt=g.dt)
         demo = sample_demonstration(name, self._rng, variation=self.cfg.perform_variation,
                                     dt=self.cfg.dt)
-        q = np.asarray(demo.q, dtype=float)
-        support = np.asarray(demo.support).astype(str)
-        if self.cfg.perform == "generated":
-            model = self.space.models[self.space.index(name)]
-            g = triple_average(model, self._rng, n_frames=len(q))
-            k = 5
-            pad = np.concatenate([np.repeat(g[:1], k // 2, 0), g, np.repeat(g[-1:], k // 2, 0)])
-            g = np.stack([np.convolve(pad[:, j], np.ones(k) / k, mode="valid")
-                          for j in range(g.shape[1])], axis=1)
-            n = len(q)
-            ramp = np.clip(np.minimum(np.arange(n), n - 1 - np.arange(n)) / 5.0, 0.0, 1.0)
-            w = (ramp * ramp * (3.0 - 2.0 * ramp))[:, None]
-            q = w * g + (1.0 - w) * self._stand
-        return _Playing(name=name, start=start, q=q, support=support, dt=self.cfg.dt)
+        return _Playing(name=name, start=start, q=np.asarray(demo.q, dtype=float),
+                        support=np.asarray(demo.support).astype(str), dt=self.cfg.dt)
 
     # -- ReferenceSource ---------------------------------------------------------------------
     def _features(self, q: np.ndarray) -> np.ndarray:
