@@ -45,14 +45,14 @@ DIM = 20
 WINDOW = 6
 
 
-def _random_model(rng: np.random.Generator, S: int = S_STATES, D: int = DIM) -> LeftRightHMM:
+def random_model(rng: np.random.Generator, S: int = S_STATES, D: int = DIM) -> LeftRightHMM:
     stay = rng.uniform(0.6, 0.9, S)
     stay[-1] = 1.0
     means = np.cumsum(rng.normal(0, 0.5, (S, D)), axis=0)
     return LeftRightHMM.from_params(stay, means, rng.uniform(0.2, 1.0, (S, D)))
 
 
-def _time_us(fn: Callable[[], Any], reps: int, warmup: int) -> np.ndarray:
+def time_us(fn: Callable[[], Any], reps: int, warmup: int) -> np.ndarray:
     for _ in range(warmup):
         fn()
     out = np.empty(reps)
@@ -63,7 +63,7 @@ def _time_us(fn: Callable[[], Any], reps: int, warmup: int) -> np.ndarray:
     return out
 
 
-def _hmmlearn_models(models: list[LeftRightHMM]) -> list[Any]:
+def hmmlearn_models(models: list[LeftRightHMM]) -> list[Any]:
     from hmmlearn.hmm import GaussianHMM
 
     out = []
@@ -83,17 +83,17 @@ def bench_scoring(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
                            "hmmlearn_score_p99_us": {}, "score_speedup": {},
                            "score_max_abs_diff": {}}
     for N in (8, 16, 64, 256):
-        models = [_random_model(rng) for _ in range(N)]
+        models = [random_model(rng) for _ in range(N)]
         bank = HMMBank(models)
         win = models[0].sample(WINDOW, rng)[0] + rng.normal(0, 0.3, (WINDOW, DIM))
         reps = (300 if quick else 3000) if N < 256 else (100 if quick else 1000)
-        t = _time_us(lambda bank=bank, win=win: bank.score(win), reps, 50)
-        hl = _hmmlearn_models(models)
+        t = time_us(lambda bank=bank, win=win: bank.score(win), reps, 50)
+        hl = hmmlearn_models(models)
         hreps = {8: 20, 16: 20, 64: 5, 256: 2}[N] if quick else {8: 200, 16: 100, 64: 20,
                                                                  256: 5}[N]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            th = _time_us(lambda hl=hl, win=win: [h.score(win) for h in hl], hreps, 2)
+            th = time_us(lambda hl=hl, win=win: [h.score(win) for h in hl], hreps, 2)
             ref = np.array([h.score(win) for h in hl]) / WINDOW
         key = str(N)
         res["score_us"][key] = float(np.median(t))
@@ -107,7 +107,7 @@ def bench_scoring(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
 
 def bench_step(rng: np.random.Generator, quick: bool, N: int = 16) -> dict[str, Any]:
     """Part (b): one full recognition step (scores, mu, Sigma, compensated weights)."""
-    models = [_random_model(rng) for _ in range(N)]
+    models = [random_model(rng) for _ in range(N)]
     coords = rng.normal(0, 1, (N, 3))
     space = ProtoSymbolSpace([f"s{i}" for i in range(N)], models, coords,
                              np.zeros((N, N)), np.zeros(N), 0.0, dt=0.03)
@@ -120,7 +120,7 @@ def bench_step(rng: np.random.Generator, quick: bool, N: int = 16) -> dict[str, 
         r = rec.recognise_window(win)
         comp.weights(r.point)
 
-    t = _time_us(step, 300 if quick else 3000, 50)
+    t = time_us(step, 300 if quick else 3000, 50)
     return {"step_us": float(np.median(t)), "step_p99_us": float(np.percentile(t, 99)),
             "step_n_symbols": N}
 
@@ -129,7 +129,7 @@ def bench_fit(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
     """Part (c): Baum-Welch vs hmmlearn from the same initialisation."""
     from hmmlearn.hmm import GaussianHMM
 
-    true = _random_model(rng)
+    true = random_model(rng)
     seqs = [true.sample(80, rng)[0] for _ in range(10)]
     X = np.concatenate(seqs)
     lengths = [len(s) for s in seqs]
@@ -156,9 +156,9 @@ def bench_fit(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            t_ours = _time_us(ours, reps, 1)
-            t_hl = _time_us(lambda: theirs("log"), reps, 1)
-            t_hls = _time_us(lambda: theirs("scaling"), reps, 1)
+            t_ours = time_us(ours, reps, 1)
+            t_hl = time_us(lambda: theirs("log"), reps, 1)
+            t_hls = time_us(lambda: theirs("scaling"), reps, 1)
             m = ours()
             h = theirs("log")
             ll_hl = float(h.score(X, lengths))

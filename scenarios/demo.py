@@ -208,7 +208,9 @@ def run_demo(out: str | Path, cfg: DemoConfig) -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
-    """``mimetic demo [--out DIR] [--seed N]``: run, print a summary and the run folder."""
+    """``mimetic demo --symbols [--out DIR] [--seed N]``: the symbol-level demo (``mimetic
+    demo`` without ``--symbols`` is the virtual fight,
+    :func:`mimetic_scenarios.fight.session.demo_main`)."""
     cfg = DemoConfig(seed=args.seed)
     out = Path(args.out)
     m = run_demo(out, cfg)

@@ -26,6 +26,8 @@ from mimetic_control.reference import ConstantReference
 from mimetic_control.render import PassiveViewer, VideoRecorder
 from mimetic_robot import model as robot_model
 from mimetic_scenarios.build import controller_config, make_imitation, make_pushes, make_reference
+from mimetic_scenarios.fight.run import run_fight
+from mimetic_scenarios.fight.session import fight_scenario_main
 from mimetic_scenarios.imitation.video import GhostVideoRecorder
 from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 
@@ -48,6 +50,11 @@ def run_scenario(spec: ScenarioSpec, seed: int, *, duration: float | None = None
     """
 
     cfg = controller_config(spec, scenario_path) if cfg is None else cfg
+    if spec.reference.kind == "fight" and spec.fight is not None:
+        res = run_fight(spec.fight, seed, spec.duration_s if duration is None else duration,
+                        cfg, frame_callback=frame_callback).result
+        res.metrics.update(scenario=spec.name, seed=int(seed))
+        return res
     own = None
     dur = spec.duration_s
     if spec.reference.kind == "imitate":
@@ -128,6 +135,8 @@ def main(args: argparse.Namespace) -> int:
     write_json(out / "config_resolved.json", {"controller": to_dict(cfg),
                                               "scenario": to_dict(spec)})
 
+    if spec.reference.kind == "fight":
+        return fight_scenario_main(args, spec, cfg, out)
     if spec.push_sweep is not None:
         table = push_sweep(cfg, spec.push_sweep)
         metrics = {"scenario": spec.name, "push_sweep_max_impulse_Ns": table,

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.imitation.config import ImitationConfig
 from mimetic_scenarios.symbol_training import SymbolTrainingConfig, empty_range
 
@@ -76,7 +77,7 @@ class PushSpec(Config):
 class ReferenceSpec(Config):
     """What the decision loop plays."""
 
-    kind: str = field(choices=("stand", "repeat", "switch_storm", "imitate"))
+    kind: str = field(choices=("stand", "repeat", "switch_storm", "imitate", "fight"))
     patterns: tuple[str, ...] = field((), choices=PATTERN_NAMES)
     amplitude: tuple[float, float] = field_like(SymbolTrainingConfig, "amplitude",
                                                 default=(1.0, 1.0))
@@ -90,7 +91,7 @@ class ReferenceSpec(Config):
         problem = empty_range(self, ("amplitude", "speed", "gap_s", "switch_interval_s"))
         if problem:
             return problem
-        if self.kind not in ("stand", "imitate") and not self.patterns:
+        if self.kind not in ("stand", "imitate", "fight") and not self.patterns:
             return ("patterns", f"kind {self.kind!r} needs at least one pattern "
                                 f"({', '.join(PATTERN_NAMES)})")
         return None
@@ -153,10 +154,13 @@ class ScenarioSpec(Config):
     pushes: tuple[PushSpec, ...] = field(())
     push_sweep: PushSweepSpec | None = field(None)
     imitate: ImitateSpec | None = field(None)
+    fight: FightSpec | None = field(None)
 
     def validate(self) -> tuple[str, str] | None:
         if (self.reference.kind == "imitate") != (self.imitate is not None):
             return ("imitate", "reference kind 'imitate' and an 'imitate:' block go together")
+        if (self.reference.kind == "fight") != (self.fight is not None):
+            return ("fight", "reference kind 'fight' and a 'fight:' block go together")
         return None
 
 

@@ -32,10 +32,26 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     # -- demo ---------------------------------------------------------------------------
-    p = sub.add_parser("demo", help="the main job on the embedded procedural default")
+    p = sub.add_parser("demo", help="the main job: the virtual fight on the embedded "
+                       "procedural default (no external data)")
     p.add_argument("--out", default="runs/demo", help="run folder to write (default runs/demo)")
+    p.add_argument("--duration", type=float, default=30.0, help="fight length [s] (default 30)")
+    p.add_argument("--no-video", action="store_true", help="do not render fight.mp4")
+    p.add_argument("--symbols", action="store_true",
+                   help="the symbol-level demo instead (proto-symbol space and recognition of "
+                   "the robot's procedural patterns, no robot)")
     _add_seed(p)
-    p.set_defaults(target="mimetic_scenarios.demo:main")
+    p.set_defaults(target="mimetic_scenarios.fight.session:demo_main")
+
+    # -- train --------------------------------------------------------------------------
+    p = sub.add_parser("train", help="learn the fight's proto spaces and meta space and save "
+                       "them (procedural fights)")
+    p.add_argument("config", nargs="?", default=None,
+                   help="training YAML (FightTrainingConfig fields; default: the defaults)")
+    p.add_argument("--out", required=True, help="model folder to write")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing model folder (never anything else)")
+    p.set_defaults(target="mimetic_scenarios.fight.session:train_main")
 
     # -- eval ---------------------------------------------------------------------------
     p_eval = sub.add_parser("eval", help="evaluations").add_subparsers(
@@ -85,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
         ("symbols", "mimetic_benchmarks.symbols:main", "HMM scoring, recognition, fit vs hmmlearn"),
         ("control", "mimetic_benchmarks.control:main", "WBC solve, MuJoCo step, loop RTF"),
         ("retarget", "mimetic_benchmarks.retarget:main", "retargeting throughput and latency"),
+        ("fight", "mimetic_benchmarks.fight:main", "decision step vs hmmlearn, fight RTF"),
     ):
         p = p_bench.add_parser(name, help=helptext)
         p.add_argument("--json", dest="json_out", default=None, help="write results as JSON")

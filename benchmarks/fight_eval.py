@@ -1,0 +1,113 @@
+"""Evaluate the virtual fight over many seeds and strategies (the README's fight table).
+
+``python -m mimetic_benchmarks.fight_eval [--seeds 20] [--strategies short_circuit,counter,hold]
+[--duration 30] [--model DIR] [--json OUT]``: one model (trained once on procedural fights with
+the scenario's training settings, or loaded), then ``scenarios/virtual_fight.yaml``'s fight
+for every seed and strategy in the MuJoCo closed loop. Per strategy: attacks, right-reply
+rate, counter rate, reaction latency (median and p90 over all right replies), hits taken,
+counters landed, late decisions, and the stability figures (falls, self-contacts, joint-limit
+violations, NaN, the worst CoM margin). ``hold`` is the baseline robot that only holds its
+guard. Runs one fight at a time (about 3 s of wall time per 30 s fight).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mimetic_control.config import load_config
+from mimetic_scenarios.fight.run import fight_model, run_fight
+from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
+
+from mimetic.interaction.model import InteractionModel
+from mimetic.interaction.strategy import STRATEGIES
+
+__all__ = ["evaluate", "format_table", "main"]
+
+
+def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
+             model: InteractionModel | None = None) -> dict[str, Any]:
+    """Fights of every strategy for seeds ``0..seeds-1``; aggregate figures per strategy."""
+    spec = load_scenario(SCENARIO_DIR / "virtual_fight.yaml")
+    fight = spec.fight
+    assert fight is not None
+    t0 = time.perf_counter()
+    model = fight_model(fight) if model is None else model
+    cfg = load_config()
+    out: dict[str, Any] = {"seeds": seeds, "duration_s": duration, "strategies": {},
+                           "train_s": round(time.perf_counter() - t0, 1)}
+    for name in strategies:
+        rows = [run_fight(replace(fight, strategy=name), s, duration, cfg, model=model).metrics
+                for s in range(seeds)]
+        per = [a for r in rows for a in r["per_attack"]]
+        lat = np.array([a["latency_s"] for a in per if a["right_reply"]])
+        n = len(per)
+        out["strategies"][name] = {
+            "attacks": n,
+            "right_reply_rate": sum(a["right_reply"] for a in per) / n if n else None,
+            "counter_rate": sum(a["right_counter"] for a in per) / n if n else None,
+            "reaction_latency_s": {"median": float(np.median(lat)) if lat.size else None,
+                                   "p90": float(np.percentile(lat, 90)) if lat.size else None},
+            "hits_taken": sum(r["hits_taken"] for r in rows),
+            "counters_landed": sum(r["counters_landed"] for r in rows),
+            "decisions_late": sum(r["decisions_late"] for r in rows),
+            "falls": sum(bool(r["fell"]) for r in rows),
+            "self_contacts": sum(r["self_contacts"] for r in rows),
+            "joint_limit_violations": sum(r["joint_limit_violations"] for r in rows),
+            "nan_count": sum(r["nan_count"] for r in rows),
+            "qp_failures_unrecovered": sum(r["qp_failures_unrecovered"] for r in rows),
+            "min_com_margin_m": min(r["min_com_margin_m"] for r in rows),
+            "decision_step_us_median": float(np.median(
+                [r["decision_step_us"]["median"] for r in rows])),
+            "rtf_median": float(np.median([r["rtf"] for r in rows])),
+        }
+    out["wall_s"] = round(time.perf_counter() - t0, 1)
+    return out
+
+
+def format_table(r: dict[str, Any]) -> str:
+    """The README table."""
+    lines = ["| strategy | attacks | right replies | latency median / p90 | counters | hits "
+             "taken | counters landed | falls | self-contacts | limit violations | NaN | "
+             "min CoM margin |", "|---" * 13 + "|"]
+    for name, s in r["strategies"].items():
+        lat = s["reaction_latency_s"]
+        lat_s = (f"{lat['median']:.2f} / {lat['p90']:.2f} s" if lat["median"] is not None
+                 else "–")
+        lines.append(
+            f"| {name} | {s['attacks']} | {s['right_reply_rate']:.3f} | {lat_s} | "
+            f"{s['counter_rate']:.3f} | {s['hits_taken']} | {s['counters_landed']} | "
+            f"{s['falls']} | {s['self_contacts']} | {s['joint_limit_violations']} | "
+            f"{s['nan_count']} | {100 * s['min_com_margin_m']:.2f} cm |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line (module doc)."""
+    ap = argparse.ArgumentParser(prog="python -m mimetic_benchmarks.fight_eval")
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--strategies", default="short_circuit,counter,hold")
+    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--model", default=None, help="a saved model folder (mimetic train)")
+    ap.add_argument("--json", dest="json_out", default=None)
+    a = ap.parse_args(argv)
+    names = tuple(x for x in a.strategies.split(",") if x)
+    unknown = [x for x in names if x not in STRATEGIES]
+    if unknown:
+        ap.error(f"unknown strategies {unknown}: expected {', '.join(STRATEGIES)}")
+    model = InteractionModel.load(a.model) if a.model else None
+    r = evaluate(a.seeds, names, duration=a.duration, model=model)
+    print(format_table(r))
+    print(f"({a.seeds} seeds x {a.duration:.0f} s per strategy; wall {r['wall_s']} s)")
+    if a.json_out:
+        Path(a.json_out).write_text(json.dumps(r, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,224 @@
+"""Run one virtual fight in the MuJoCo closed loop and score it.
+
+:func:`run_fight` wires the parts: the interaction model (loaded from ``spec.model`` or
+trained on the fly), the person (procedural by default; a motion-capture clip or the live
+stream with ``source``), the decision loop (:class:`~.reference.FightReference`), the
+whole-body controller and MuJoCo (:func:`mimetic_control.loop.run_closed_loop`), the virtual
+hit test (:mod:`.hits`, fed every control tick from the simulated robot and the person's
+kinematics) and the score (:mod:`.scoring`). Its metrics are every stability key of a
+scenario run plus the fight's (``attacks``, ``right_reply_rate``, ``reaction_latency_s``,
+``hits_taken``, ``counters_landed``, ``decisions_late``, ``per_attack``...).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from mimetic_control.config import ControllerConfig
+from mimetic_control.loop import RunResult, run_closed_loop
+from mimetic_robot.body_points import PARTS, BodyPoints
+from mimetic_robot.support_schedule import support_from_motion
+from mimetic_scenarios.fight.config import FightSpec
+from mimetic_scenarios.fight.hits import STRIKERS, HitTest
+from mimetic_scenarios.fight.procedural import Fight, procedural_fight, sample_style
+from mimetic_scenarios.fight.reference import FightReference
+from mimetic_scenarios.fight.scoring import attacks_from_labels, score_fight
+from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_model
+from mimetic_scenarios.imitation.feeds import FileFeed, load_person_motion
+
+from mimetic.errors import ConfigError
+from mimetic.interaction.model import InteractionModel
+from mimetic.interaction.strategy import Strategy, make_strategy
+
+__all__ = ["FightRun", "fight_model", "procedural_person", "run_fight"]
+
+Callback = Callable[[Any, Any], None]
+
+
+@dataclass
+class FightRun:
+    """A finished fight: the loop's result, the decision loop, the person, the hit test."""
+
+    result: RunResult
+    reference: FightReference
+    fight: Fight | None
+    hits: HitTest
+    person_points: list[np.ndarray]
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """``metrics.json`` content."""
+        return self.result.metrics
+
+
+@functools.lru_cache(maxsize=4)
+def _trained(cfg: FightTrainingConfig) -> InteractionModel:
+    return train_fight_model(cfg)
+
+
+def fight_model(spec: FightSpec, *, progress: Callable[[str, float], None] | None = None
+                ) -> InteractionModel:
+    """The spec's saved model, or one trained on the fly with ``spec.training`` (trained
+    once per process and settings: training is deterministic for its seed, and a batch of
+    runs or a test suite need not retrain it; with ``progress``, always trained afresh)."""
+    if spec.model:
+        return InteractionModel.load(spec.model)
+    if progress is not None:
+        return train_fight_model(spec.training, progress=progress)
+    return _trained(spec.training)
+
+
+def procedural_person(spec: FightSpec, seed: int, duration: float, dt: float) -> Fight:
+    """The procedural person of a run (its own random stream: ``[seed, 10]``)."""
+    rng = np.random.default_rng([seed, 10])
+    p = spec.person
+    style = sample_style(rng, speed=p.speed, amplitude=p.amplitude, aim=p.aim,
+                         inward=p.inward)
+    return procedural_fight(rng, duration, dt=dt, style=style, attacks=p.attacks,
+                            idle_s=p.idle_s)
+
+
+def _file_person(source: str, dt: float) -> tuple[Callable[[float], Any], float]:
+    feed = FileFeed.from_motion(load_person_motion(source), dt)
+
+    def frame(t: float) -> tuple[np.ndarray, str, str] | None:
+        f = feed.frame_at(t)
+        return None if f is None else (f.q, "", "double")
+
+    return frame, feed.duration
+
+
+#: single support is kept this long after a generated pattern's foot is down [s]: the
+#: controller's smoothed reference lags the generated kicks by up to ~0.35 s, so with the
+#: library's 0.2 s the label returned to "double" while the real foot was still 6-7 cm up
+#: (2 falls in 10 fights, both at the end of a kick)
+LAG_S = 0.45
+
+
+def annotate(q: np.ndarray, dt: float) -> np.ndarray:
+    """Support schedule of a generated robot pattern (FK foot heights, :data:`LAG_S`)."""
+    return support_from_motion(q, dt, lag_s=LAG_S)
+
+
+def run_fight(
+    spec: FightSpec,
+    seed: int,
+    duration: float,
+    cfg: ControllerConfig,
+    *,
+    model: InteractionModel | None = None,
+    strategy: Strategy | None = None,
+    frame_callback: Callback | None = None,
+    frame_rate: float = 30.0,
+    source: str | None = None,
+    on_start: Callable[[FightReference, list[np.ndarray]], None] | None = None,
+) -> FightRun:
+    """One fight of ``duration`` [s] (see module doc).
+
+    Args:
+        spec: the fight block. seed: the procedural person's seed. cfg: controller config.
+        model: a trained model (default :func:`fight_model`).
+        strategy: overrides ``spec.strategy`` (tests inject one).
+        frame_callback, frame_rate: video or viewer, called at ``frame_rate`` [Hz].
+        source: overrides ``spec.source`` (a motion file; ``udp:`` streams are not yet read
+            by the fight).
+        on_start: called once before the loop with the decision loop and the list that
+            receives the person's body points at every frame (a video recorder reads both).
+    """
+    model = fight_model(spec) if model is None else model
+    strategy = make_strategy(spec.strategy) if strategy is None else strategy
+    dt = cfg.rates.decision_period_s
+    src = spec.source if source is None else source
+    fight: Fight | None = None
+    if src:
+        if src.startswith("udp:"):
+            raise ConfigError("the fight reads a person from a motion file or the procedural "
+                              "person; the live stream is read by the imitate scenario",
+                              field="source")
+        person_at, length = _file_person(src, dt)
+        duration = min(duration, length)
+    else:
+        fight = procedural_person(spec, seed, duration + 1.0, dt)
+        n = fight.person.shape[0]
+
+        def person_at(t: float) -> tuple[np.ndarray, str, str]:
+            i = min(int(round(t / dt)), n - 1)
+            return fight.person[i], str(fight.person_labels[i]), str(fight.person_support[i])
+
+    current: dict[str, Any] = {"q": None, "support": "double"}
+
+    def person(t: float) -> tuple[np.ndarray, str] | None:
+        f = person_at(t)
+        if f is None:
+            return None
+        current["q"], current["support"] = f[0], f[2]
+        return f[0], f[1]
+
+    ref = FightReference(model, person, strategy, annotate=annotate, decision_period=dt,
+                         decisions=spec.decisions, lookahead_s=spec.lookahead_s,
+                         meta_hysteresis=spec.meta_hysteresis,
+                         robot_hysteresis=spec.robot_hysteresis,
+                         temperature=float(model.info.get("config", {}).get(
+                             "temperature", spec.training.temperature)))
+    body = BodyPoints()
+    hits = HitTest()
+    onsets = [] if fight is None else [(a.name, a.onset * dt, a.end * dt) for a in fight.attacks]
+    person_points: list[np.ndarray] = []
+    ids: list[np.ndarray] = []
+    next_frame = [0.0]
+
+    def tick(m: Any, d: Any) -> None:
+        if not ids:
+            ids.append(np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, p)
+                                 for p in PARTS]))
+        t = float(d.time)
+        if current["q"] is not None:
+            pp = BodyPoints.place(body.points(current["q"], current["support"]),
+                                  spec.distance_m)
+            attack = next(((i, a) for i, (a, t0, t1) in enumerate(onsets) if t0 <= t < t1),
+                          None)
+            cur = ref.player.current
+            counter = None
+            if cur is not None and t < cur.end:
+                name = model.robot_space.names[cur.symbol]
+                if name in STRIKERS:
+                    counter = (len(ref.player.history) - 1, name)
+            hits.step(t, d.geom_xpos[ids[0]], pp, attack=attack, counter=counter)
+            if frame_callback is not None and t + 1e-9 >= next_frame[0]:
+                next_frame[0] += 1.0 / frame_rate
+                person_points.append(pp)
+                frame_callback(m, d)
+
+    if on_start is not None:
+        on_start(ref, person_points)
+    t0 = time.perf_counter()
+    try:
+        res = run_closed_loop(cfg, ref, duration, frame_callback=tick,
+                              frame_rate=cfg.rates.wbc_hz)
+    finally:
+        ref.close()
+    log = ref.log.arrays()
+    t_end = float(res.metrics.get("sim_time_s", duration))
+    if fight is not None:
+        attacks = [(a, t0_) for a, t0_, _ in onsets if t0_ < t_end]
+    else:
+        labels = [model.person_space.names[k] for k in log["person_best"]]
+        attacks = attacks_from_labels(log["t"], labels)
+    agg, _ = score_fight(attacks, ref.player.history, model.robot_space.names, hits, t_end)
+    steps = np.asarray(log["step_s"]) * 1e6
+    res.metrics.update(agg)
+    res.metrics.update({
+        "decisions": int(len(steps)),
+        "decisions_late": int(ref.decisions_late),
+        "decision_step_us": {"median": float(np.median(steps)) if steps.size else None,
+                             "p99": float(np.percentile(steps, 99)) if steps.size else None},
+        "strategy": strategy.name,
+        "fight_wall_s": round(time.perf_counter() - t0, 2),
+    })
+    return FightRun(res, ref, fight, hits, person_points)

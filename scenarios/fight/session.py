@@ -1,0 +1,169 @@
+"""The fight's commands: ``mimetic train``, ``mimetic run`` of a fight scenario, ``mimetic demo``.
+
+- :func:`train_main` -- ``mimetic train [CONFIG.yaml] --out MODEL``: trains the robot's and
+  the person's proto spaces and the meta space on procedural fights
+  (:class:`~.training.FightTrainingConfig` from the YAML; defaults without one) with a
+  progress bar, and saves the model folder (``.npz`` + ``model.json``, versioned, no pickle).
+- :func:`run_fight_folder` -- one fight into a run folder: ``metrics.json``, ``traces.png``
+  (stability), ``fight_timeline.png`` (attacks, recognised symbols, interaction state, the
+  robot's replies, hits), ``person_space.png`` / ``robot_space.png`` / ``meta_space.png``
+  (the recognised trajectories), ``fight.json`` (the decision log) and, on request,
+  ``fight.mp4`` (the robot and the person's ghost facing it).
+- :func:`demo_main` -- ``mimetic demo``: on a fresh machine with no external data, trains on
+  procedural fights, fights 30 s and writes ``runs/demo/`` with ``fight.mp4`` (unless
+  ``--no-video``); ``mimetic demo --symbols`` is the former symbol-level demo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mimetic_control.config import ControllerConfig, load_config
+from mimetic_control.metrics import write_json
+from mimetic_scenarios.demo import main as symbol_demo
+from mimetic_scenarios.fight.config import FightSpec
+from mimetic_scenarios.fight.plots import plot_fight_spaces, plot_fight_timeline
+from mimetic_scenarios.fight.run import FightRun, fight_model, run_fight
+from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_model
+from mimetic_scenarios.fight.video import FightVideoRecorder
+
+from mimetic.config import load, to_dict
+from mimetic.errors import ConfigError
+from mimetic.interaction.model import InteractionModel
+
+__all__ = ["progress_bar", "train_main", "run_fight_folder", "demo_main", "STABILITY_KEYS",
+           "FIGHT_KEYS"]
+
+STABILITY_KEYS = ("fell", "self_contacts", "joint_limit_violations", "nan_count",
+                  "qp_failures", "qp_failures_unrecovered", "min_com_margin_m",
+                  "max_tilt_deg", "rtf")
+FIGHT_KEYS = ("attacks", "right_reply_rate", "counter_rate", "reaction_latency_s",
+              "hits_taken", "counters_landed", "decisions_late")
+
+
+def progress_bar(stage: str, frac: float, *, width: int = 30) -> None:
+    """Draw ``[#####.....]  50% stage`` on stderr (one line, redrawn)."""
+    n = int(round(width * min(max(frac, 0.0), 1.0)))
+    sys.stderr.write(f"\r[{'#' * n}{'.' * (width - n)}] {frac:4.0%} {stage:<40}")
+    if frac >= 1.0:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def train_main(args: argparse.Namespace) -> int:
+    """``mimetic train [CONFIG.yaml] --out MODEL [--overwrite]``."""
+    cfg = load(FightTrainingConfig, args.config) if args.config else FightTrainingConfig()
+    t0 = time.perf_counter()
+    model = train_fight_model(cfg, progress=progress_bar)
+    out = model.save(args.out, overwrite=bool(args.overwrite))
+    info = model.info
+    print(f"trained in {time.perf_counter() - t0:.1f} s: robot {len(model.robot_space.names)} "
+          f"proto-symbols, person {len(model.person_space.names)}, meta "
+          f"{len(model.meta.names)} ({', '.join(model.meta.names)}); segments "
+          f"{info['segments']}")
+    print(f"model folder: {out}")
+    return 0
+
+
+def _status(holder: dict[str, Any], model: InteractionModel) -> str:
+    ref = holder.get("ref")
+    if ref is None or not ref.log.t:
+        return ""
+    log = ref.log
+    return (f"person: {model.person_space.names[log.person_best[-1]]}   interaction: "
+            f"{model.meta.names[log.meta_best[-1]]} ({log.meta_weight[-1]:.2f}) -> playing "
+            f"{model.meta.names[log.meta_playing[-1]]}   robot: {ref.pattern}")
+
+
+def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: ControllerConfig,
+                     out: Path, *, model: InteractionModel | None = None,
+                     video: str | None = None, source: str | None = None) -> FightRun:
+    """One fight written into the folder ``out`` (module doc); returns the run."""
+    out.mkdir(parents=True, exist_ok=True)
+    model = fight_model(spec, progress=progress_bar) if model is None else model
+    holder: dict[str, Any] = {}
+    rec = None
+    if video:
+        rec = FightVideoRecorder(video, lambda: holder["points"][-1],
+                                 status=lambda: _status(holder, model))
+    try:
+        run = run_fight(spec, seed, duration, cfg, model=model, frame_callback=rec,
+                        source=source,
+                        on_start=lambda ref, pts: holder.update(ref=ref, points=pts))
+    finally:
+        if rec is not None:
+            rec.close()
+    m = run.metrics
+    write_json(out / "metrics.json", m)
+    run.result.recorder.plot(out / "traces.png")
+    log = run.reference.log.arrays()
+    plot_fight_timeline(log, m["per_attack"], model, run.reference.player.history,
+                        out / "fight_timeline.png", hits=run.hits,
+                        t_end=float(m["sim_time_s"]), title=f"virtual fight, seed {seed}")
+    plot_fight_spaces(model, log, out)
+    arrays = {k: np.asarray(v).tolist() for k, v in log.items() if k != "person_q"}
+    (out / "fight.json").write_text(json.dumps({"decisions": arrays}) + "\n")
+    return run
+
+
+def _print_summary(m: dict[str, Any], out: Path) -> None:
+    print(json.dumps({k: m[k] for k in STABILITY_KEYS}))
+    print(json.dumps({k: m[k] for k in FIGHT_KEYS}))
+    print(f"run folder: {out}", file=sys.stderr)
+
+
+def fight_scenario_main(args: argparse.Namespace, spec: Any, cfg: ControllerConfig,
+                        out: Path) -> int:
+    """``mimetic run`` of a scenario whose reference kind is ``fight``."""
+    if spec.fight is None:
+        raise ConfigError("a fight scenario needs a 'fight:' block", field="fight")
+    dur = spec.duration_s if args.duration is None else float(args.duration)
+    run = run_fight_folder(spec.fight, args.seed, dur, cfg, out, video=args.video,
+                           source=getattr(args, "source", None))
+    if args.json_out:
+        write_json(args.json_out, run.metrics)
+    _print_summary(run.metrics, out)
+    return 0
+
+
+def demo_main(args: argparse.Namespace) -> int:
+    """``mimetic demo [--out DIR] [--seed N] [--no-video] [--duration S]``: the virtual fight
+    on the embedded procedural default (module doc); ``--symbols``: the symbol-level demo
+    (:func:`mimetic_scenarios.demo.main`)."""
+    if getattr(args, "symbols", False):
+        return symbol_demo(args)
+    if not getattr(args, "no_video", False) and "MUJOCO_GL" not in os.environ:
+        os.environ["MUJOCO_GL"] = "egl"
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    spec = FightSpec(training=FightTrainingConfig(seed=int(args.seed)))
+    print("mimetic demo: training the robot's, the person's and the meta proto-symbol spaces "
+          "on procedural fights", file=sys.stderr)
+    model = train_fight_model(spec.training, progress=progress_bar)
+    t_train = time.perf_counter() - t0
+    video = None if getattr(args, "no_video", False) else str(out / "fight.mp4")
+    print(f"fighting {args.duration:.0f} s in the MuJoCo closed loop"
+          + (" (rendering fight.mp4)" if video else ""), file=sys.stderr)
+    run = run_fight_folder(spec, int(args.seed), float(args.duration), load_config(), out,
+                           model=model, video=video)
+    m = run.metrics
+    m["timing_s"] = {"train": round(t_train, 1), "total": round(time.perf_counter() - t0, 1)}
+    write_json(out / "metrics.json", m)
+    write_json(out / "config.json", {"command": "mimetic demo", "seed": int(args.seed),
+                                     "duration_s": float(args.duration),
+                                     "fight": to_dict(spec)})
+    print(f"mimetic demo (seed {args.seed}): {m['attacks']} attacks, right replies "
+          f"{m['right_reply_rate']:.0%}, reaction latency median "
+          f"{m['reaction_latency_s']['median']} s, hits taken {m['hits_taken']}, counters "
+          f"landed {m['counters_landed']}; fell: {m['fell']}, self-contacts "
+          f"{m['self_contacts']}, min CoM margin {100 * m['min_com_margin_m']:.1f} cm; "
+          f"{m['timing_s']['total']:.0f} s in all")
+    print(f"run folder: {out.resolve()}")
+    return 0
