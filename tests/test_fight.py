@@ -210,7 +210,8 @@ def test_hit_test_geometry() -> None:
     assert h.hits_taken == 1
     # a kick against a raised leg is blocked, against a standing leg it hits
     kq, ks = person_pattern("kick_left", style, rng, variation=0.0)
-    i = int(np.argmax([body.points(x, str(s))[PARTS.index("l_sole"), 0] for x, s in zip(kq, ks, strict=True)]))
+    i = int(np.argmax([body.points(x, str(s))[PARTS.index("l_sole"), 0]
+                       for x, s in zip(kq, ks, strict=True)]))
     foot = BodyPoints.place(body.points(kq[i], str(ks[i])), 0.18)
     lg = motions.sample_demonstration("leg_guard", rng, variation=0.0)
     j = int(np.argmax([body.points(x, str(s))[PARTS.index("l_sole"), 2]
