@@ -32,7 +32,7 @@ from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_mo
 from mimetic.interaction.decision import InteractionDecider
 from mimetic.interaction.meta import MetaSpace
 from mimetic.interaction.playback import PatternPlayer
-from mimetic.interaction.strategy import ShortCircuit
+from mimetic.interaction.strategy import Strategy, make_strategy
 from mimetic.symbols.generation import MotionGenerator
 from mimetic.symbols.recognition import SparsenessCompensation
 from mimetic.symbols.space import ProtoSymbolSpace
@@ -55,21 +55,21 @@ def _space(rng: np.random.Generator, n: int, states: int, dim: int, k: int, name
     return space, comp, gen
 
 
-def synthetic_decider(rng: np.random.Generator
+def synthetic_decider(rng: np.random.Generator, strategy: Strategy
                       ) -> tuple[InteractionDecider, PatternPlayer, ProtoSymbolSpace]:
     """A decider over random 16-symbol proto spaces and an 8-symbol meta space."""
     robot, _, robot_gen = _space(rng, N_PROTO, 20, 20, K, "r")
     person, _, _ = _space(rng, N_PROTO, 20, 20, K, "p")
     mspace, mcomp, mgen = _space(rng, N_META, S_META, 2 * K, N_META - 1, "m")
     meta = MetaSpace(mspace, K, mcomp, mgen, span_frames=5)
-    dec = InteractionDecider(robot, person, meta, ShortCircuit(), rest_symbol="r0",
-                             meta_rest="m0")
+    dec = InteractionDecider(robot, person, meta, strategy, rest_symbol="r0", meta_rest="m0")
     return dec, PatternPlayer(robot_gen, rest=0), person
 
 
-def bench_decision(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
-    """Part (a)."""
-    dec, player, person = synthetic_decider(rng)
+def bench_decision(rng: np.random.Generator, quick: bool, strategy: Strategy
+                   ) -> dict[str, Any]:
+    """Part (a) for one strategy."""
+    dec, player, person = synthetic_decider(rng, strategy)
     windows = [person.models[i % N_PROTO].sample(6, rng)[0] for i in range(64)]
     state = {"i": 0, "t": 0.0}
 
@@ -100,45 +100,56 @@ def bench_decision(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
             "hmmlearn_step_us": {"median": float(np.median(ref)),
                                  "p99": float(np.percentile(ref, 99))},
             "speedup": float(np.median(ref) / np.median(ours)),
-            "proto_symbols": N_PROTO, "meta_symbols": N_META}
+            "proto_symbols": N_PROTO, "meta_symbols": N_META, "strategy": strategy.name}
 
 
-def bench_rtf(quick: bool) -> dict[str, Any]:
-    """Part (b)."""
+def bench_rtf(quick: bool, strategies: tuple[str, ...]) -> dict[str, Any]:
+    """Part (b), one fight per strategy with the same model."""
     t0 = time.perf_counter()
     training = FightTrainingConfig(n_fights=2 if quick else 6)
     model = train_fight_model(training)
     t_train = time.perf_counter() - t0
     duration = 5.0 if quick else 20.0
-    run = run_fight(FightSpec(training=training), 0, duration, load_config(), model=model)
-    m = run.metrics
-    return {"rtf": float(m["rtf"]), "fight_s": duration, "train_s": round(t_train, 1),
-            "fight_decision_step_us": m["decision_step_us"], "decisions_late":
-            m["decisions_late"], "fell": m["fell"]}
+    out: dict[str, Any] = {"fight_s": duration, "train_s": round(t_train, 1)}
+    for name in strategies:
+        m = run_fight(FightSpec(training=training, strategy=name), 0, duration, load_config(),
+                      model=model).metrics
+        out[name] = {"rtf": float(m["rtf"]), "decision_step_us": m["decision_step_us"],
+                     "decisions_late": m["decisions_late"], "fell": m["fell"]}
+    return out
+
+
+STRATEGY_NAMES = ("short_circuit", "counter")
 
 
 def run(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
-    """Both parts."""
+    """Both parts, for the short-circuit and the designed (counter) strategy."""
     rng = np.random.default_rng(seed)
-    return {"decision": bench_decision(rng, quick), "fight": bench_rtf(quick)}
+    return {"decision": {n: bench_decision(rng, quick, make_strategy(n))
+                         for n in STRATEGY_NAMES},
+            "fight": bench_rtf(quick, STRATEGY_NAMES)}
 
 
 def format_table(r: dict[str, Any]) -> str:
     """Human-readable summary."""
-    d, f = r["decision"], r["fight"]
-    return "\n".join([
-        f"decision step ({d['proto_symbols']} proto-symbols per party, {d['meta_symbols']} "
-        "meta-symbols):",
-        f"  ours     median {d['decision_step_us']['median']:8.1f} us, p99 "
-        f"{d['decision_step_us']['p99']:8.1f} us (target median <= 1000, ratio "
-        f"{d['decision_step_us']['median'] / 1000:.2f})",
-        f"  hmmlearn median {d['hmmlearn_step_us']['median']:8.1f} us (recognitions scored "
-        f"by GaussianHMM.score): {d['speedup']:.1f}x",
-        f"headless fight: rtf {f['rtf']:.1f}x over {f['fight_s']:.0f} s (target >= 5, ratio "
-        f"{f['rtf'] / 5:.2f}); decision step in the fight median "
-        f"{f['fight_decision_step_us']['median']:.0f} us; late decisions "
-        f"{f['decisions_late']}; fell {f['fell']}",
-    ])
+    lines = []
+    for name, d in r["decision"].items():
+        lines += [
+            f"decision step, {name} ({d['proto_symbols']} proto-symbols per party, "
+            f"{d['meta_symbols']} meta-symbols):",
+            f"  ours     median {d['decision_step_us']['median']:8.1f} us, p99 "
+            f"{d['decision_step_us']['p99']:8.1f} us (target median <= 1000, ratio "
+            f"{d['decision_step_us']['median'] / 1000:.2f})",
+            f"  hmmlearn median {d['hmmlearn_step_us']['median']:8.1f} us (recognitions "
+            f"scored by GaussianHMM.score): {d['speedup']:.1f}x"]
+    f = r["fight"]
+    for name in STRATEGY_NAMES:
+        g = f[name]
+        lines.append(f"headless fight, {name}: rtf {g['rtf']:.1f}x over {f['fight_s']:.0f} s "
+                     f"(target >= 5, ratio {g['rtf'] / 5:.2f}); decision step in the fight "
+                     f"median {g['decision_step_us']['median']:.0f} us; late decisions "
+                     f"{g['decisions_late']}; fell {g['fell']}")
+    return "\n".join(lines)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -66,19 +66,18 @@ class Slow(ShortCircuit):
 
 
 def kinematic_fight(model: InteractionModel, strategy, seed: int, duration: float = 30.0,
-                    fight=None, **kw) -> tuple[FightReference, list]:  # type: ignore[no-untyped-def]
+                    person=None, **kw) -> tuple[FightReference, list]:  # type: ignore[no-untyped-def]
     spec = FightSpec()
-    f = procedural_person(spec, seed, duration + 1.0, DT) if fight is None else fight
-
-    def person(t: float):  # type: ignore[no-untyped-def]
-        i = min(int(round(t / DT)), len(f.person) - 1)
-        return f.person[i], str(f.person_labels[i])
-
-    ref = FightReference(model, person, strategy, annotate=annotate,
-                         lookahead_s=spec.lookahead_s, temperature=TRAIN.temperature, **kw)
+    p = procedural_person(spec, seed, DT) if person is None else person
+    ref = FightReference(model, lambda t: p.frame(t)[:2], strategy, annotate=annotate,
+                         lookahead_s=spec.lookahead_s, meta_hysteresis=spec.meta_hysteresis,
+                         robot_hysteresis=spec.robot_hysteresis,
+                         temperature=TRAIN.temperature, **kw)
+    rest = model.robot_space.index("guard")
+    p.robot_busy = lambda: ref.player.current is not None and ref.player.current.symbol != rest
     for k in range(int(duration / DT)):
         ref.reference(k * DT)
-    attacks = [(a.name, a.onset * DT) for a in f.attacks if a.onset * DT < duration]
+    attacks = [(a.name, a.onset * DT) for a in p.attacks if a.onset * DT < duration]
     return ref, attacks
 
 
@@ -115,9 +114,12 @@ def test_reply_is_generated_not_replayed(model: InteractionModel,
     def refuse(*a, **k):  # type: ignore[no-untyped-def]
         raise AssertionError("the motion library was used at run time")
 
-    person = procedural_person(FightSpec(), 1, 13.0, DT)  # the person may use it, not the robot
-    monkeypatch.setattr(motions, "sample_demonstration", refuse)
-    ref, attacks = kinematic_fight(model, ShortCircuit(), 1, duration=12.0, fight=person)
+    person = procedural_person(FightSpec(), 1, DT)
+    for k in range(int(13.0 / DT)):  # the person's motion may come from the library ...
+        person.frame(k * DT)
+    monkeypatch.setattr(motions, "sample_demonstration", refuse)  # ... the robot's not
+    person.robot_busy = lambda: True  # no new attack: the person's frames are all made
+    ref, attacks = kinematic_fight(model, ShortCircuit(), 1, duration=12.0, person=person)
     played = [model.robot_space.names[p.symbol] for p in ref.player.history]
     assert {"duck", "leg_guard"} & set(played)
     # every reference frame is Eq. 6 of the generator's patterns at the player's phase
@@ -133,12 +135,9 @@ def test_reply_is_generated_not_replayed(model: InteractionModel,
 
 
 def test_late_decision_never_blocks_the_control_loop(model: InteractionModel) -> None:
-    f = procedural_person(FightSpec(), 0, 3.0, DT)
-
-    def person(t: float):  # type: ignore[no-untyped-def]
-        return f.person[min(int(round(t / DT)), len(f.person) - 1)], ""
-
-    ref = FightReference(model, person, Slow(0.12), annotate=annotate, decisions="threaded")
+    p = procedural_person(FightSpec(), 0, DT)
+    ref = FightReference(model, lambda t: p.frame(t)[:2], Slow(0.12), annotate=annotate,
+                         decisions="threaded")
     worst = 0.0
     for k in range(60):  # 1.8 s of decisions at real time
         t0 = time.perf_counter()
@@ -153,9 +152,8 @@ def test_late_decision_never_blocks_the_control_loop(model: InteractionModel) ->
 
 
 def test_inline_decisions_count_late_ones(model: InteractionModel) -> None:
-    f = procedural_person(FightSpec(), 0, 2.0, DT)
-    ref = FightReference(model, lambda t: (f.person[min(int(t / DT), len(f.person) - 1)], ""),
-                         Slow(0.04), annotate=annotate)
+    p = procedural_person(FightSpec(), 0, DT)
+    ref = FightReference(model, lambda t: p.frame(t)[:2], Slow(0.04), annotate=annotate)
     for k in range(12):
         ref.reference(k * DT)
     assert ref.decisions_late >= 6

@@ -19,10 +19,10 @@ moves (the robot's ``x_R*(t)`` of the interaction) becomes one stream of frames 
 
 Labels (the robot's support schedule) come from the generated motion too: each symbol's own
 generated pattern is passed once to ``annotate(pattern, dt)``, which returns one label per
-frame; the label at time ``t`` is the playing pattern's dominant symbol's at its phase. A
-symbol whose pattern has labels the dominant symbol's has not (a kick on the other leg in
-a leg guard's mix) is left out of the mix: mixing them would lift a foot the label does not
-free, or both feet at once.
+frame; the label at time ``t`` is the playing pattern's dominant symbol's at its phase. Only
+symbols whose patterns keep the default label everywhere (both feet down) join the mix of
+another: mixing two patterns that stand on one foot (a kick into a leg guard, or a kick on
+the other leg) would lift a foot the label does not free, or swing harder than either.
 """
 
 from __future__ import annotations
@@ -98,10 +98,10 @@ class PatternPlayer:
                                           f"expected ({P.shape[1]},)", field="annotate")
             labels.append(lab)
         self.labels = np.stack(labels)  # (N, F)
-        sets = [set(lab.tolist()) for lab in self.labels]
-        #: compatible[k, j]: symbol j may enter the mix of a pattern dominated by k
-        self.compatible = np.array([[sets[j] <= (sets[k] | {default_label}) for j in
-                                     range(len(sets))] for k in range(len(sets))])
+        plain = np.all(self.labels == default_label, axis=1)
+        #: compatible[k, j]: symbol j may enter the mix of a pattern dominated by k -- itself,
+        #: or a symbol whose pattern has only the default label
+        self.compatible = np.eye(len(plain), dtype=bool) | plain[None, :]
         self.current: PlayedPattern | None = None
         self.history: list[PlayedPattern] = []
         self.weights = np.zeros(P.shape[0])

@@ -154,7 +154,8 @@ def plot_fight_timeline(run_log: Mapping[str, np.ndarray], attacks: Sequence[Map
         ax1.text(float(r["onset_s"]), 1.01, str(r["attack"]), transform=ax1.get_xaxis_transform(),
                  fontsize=8, color="tab:red", va="bottom", ha="left")
     _rows(ax1, pnames, "person")
-    ax1.legend(**_OUTSIDE)
+    if ax1.get_legend_handles_labels()[0]:
+        ax1.legend(**_OUTSIDE)
     # 2. interaction state
     if t.size:
         mb = np.asarray(run_log["meta_best"], dtype=int)
@@ -183,7 +184,8 @@ def plot_fight_timeline(run_log: Mapping[str, np.ndarray], attacks: Sequence[Map
     ax3.scatter([], [], marker="v", color="tab:green", edgecolor="k", label="right reply")
     ax3.scatter([], [], marker="v", color="tab:red", edgecolor="k", label="other reply")
     _rows(ax3, rnames, "robot")
-    ax3.legend(**_OUTSIDE)
+    if ax3.get_legend_handles_labels()[0]:
+        ax3.legend(**_OUTSIDE)
     # 4. hits
     ev = _events(attacks, history, rnames, hits)
     style = {"hit": ("X", "tab:red", "hit taken"), "blocked": ("s", "tab:blue", "blocked"),
@@ -194,7 +196,8 @@ def plot_fight_timeline(run_log: Mapping[str, np.ndarray], attacks: Sequence[Map
                     label=f"{lab}: {len(pts)}", zorder=3)
     ax4.set_yticks(range(3), [s[2] for s in style.values()], fontsize=8)
     ax4.set_ylim(-0.6, 2.6)
-    ax4.legend(**_OUTSIDE)
+    if ax4.get_legend_handles_labels()[0]:
+        ax4.legend(**_OUTSIDE)
     ax4.grid(alpha=0.3)
     ax4.set_xlabel("time [s]")
     for ax in axes:

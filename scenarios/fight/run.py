@@ -26,15 +26,17 @@ from mimetic_robot.body_points import PARTS, BodyPoints
 from mimetic_robot.support_schedule import support_from_motion
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.hits import STRIKERS, HitTest
-from mimetic_scenarios.fight.procedural import Fight, procedural_fight, sample_style
+from mimetic_scenarios.fight.person import ReactivePerson
+from mimetic_scenarios.fight.procedural import sample_style
 from mimetic_scenarios.fight.reference import FightReference
 from mimetic_scenarios.fight.scoring import attacks_from_labels, score_fight
 from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_model
-from mimetic_scenarios.imitation.feeds import FileFeed, load_person_motion
+from mimetic_scenarios.imitation.feeds import FileFeed, PersonFeed, StreamFeed, load_person_motion
 
 from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.strategy import Strategy, make_strategy
+from mimetic.stream.receiver import StreamReceiver
 
 __all__ = ["FightRun", "fight_model", "procedural_person", "run_fight"]
 
@@ -47,7 +49,7 @@ class FightRun:
 
     result: RunResult
     reference: FightReference
-    fight: Fight | None
+    fight: ReactivePerson | None
     hits: HitTest
     person_points: list[np.ndarray]
 
@@ -74,24 +76,32 @@ def fight_model(spec: FightSpec, *, progress: Callable[[str, float], None] | Non
     return _trained(spec.training)
 
 
-def procedural_person(spec: FightSpec, seed: int, duration: float, dt: float) -> Fight:
-    """The procedural person of a run (its own random stream: ``[seed, 10]``)."""
+def procedural_person(spec: FightSpec, seed: int, dt: float) -> ReactivePerson:
+    """The procedural person of a run (its own random stream: ``[seed, 10]``), taking turns
+    with the robot (:class:`~.person.ReactivePerson`; attach ``robot_busy``)."""
     rng = np.random.default_rng([seed, 10])
     p = spec.person
     style = sample_style(rng, speed=p.speed, amplitude=p.amplitude, aim=p.aim,
                          inward=p.inward)
-    return procedural_fight(rng, duration, dt=dt, style=style, attacks=p.attacks,
-                            idle_s=p.idle_s)
+    return ReactivePerson(style, rng, dt=dt, attacks=p.attacks, idle_s=p.idle_s)
 
 
-def _file_person(source: str, dt: float) -> tuple[Callable[[float], Any], float]:
+def _feed_person(source: str, dt: float) -> tuple[PersonFeed, float | None]:
+    """A recorded clip (retargeted offline, replayed at real time) or ``udp:PORT`` (the live
+    stream on 127.0.0.1, retargeted online), as the imitate scenario reads them."""
+    if source.startswith("udp:"):
+        try:
+            port = int(source[4:])
+        except ValueError:
+            raise ConfigError(f"expected udp:PORT, got {source!r}", field="source") from None
+        rx = StreamReceiver(port=port).start()
+        try:
+            return StreamFeed(rx, dt=dt), None
+        except BaseException:
+            rx.close()
+            raise
     feed = FileFeed.from_motion(load_person_motion(source), dt)
-
-    def frame(t: float) -> tuple[np.ndarray, str, str] | None:
-        f = feed.frame_at(t)
-        return None if f is None else (f.q, "", "double")
-
-    return frame, feed.duration
+    return feed, feed.duration
 
 
 #: single support is kept this long after a generated pattern's foot is down [s]: the
@@ -118,6 +128,7 @@ def run_fight(
     frame_rate: float = 30.0,
     source: str | None = None,
     on_start: Callable[[FightReference, list[np.ndarray]], None] | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> FightRun:
     """One fight of ``duration`` [s] (see module doc).
 
@@ -126,8 +137,9 @@ def run_fight(
         model: a trained model (default :func:`fight_model`).
         strategy: overrides ``spec.strategy`` (tests inject one).
         frame_callback, frame_rate: video or viewer, called at ``frame_rate`` [Hz].
-        source: overrides ``spec.source`` (a motion file; ``udp:`` streams are not yet read
-            by the fight).
+        source: overrides ``spec.source``: a motion file (absolute or under
+            ``$MIMETIC_DATA``) or ``udp:PORT`` (the live stream).
+        progress: ``f(fraction of the fight done)``, called once per simulated second.
         on_start: called once before the loop with the decision loop and the list that
             receives the person's body points at every frame (a video recorder reads both).
     """
@@ -135,21 +147,18 @@ def run_fight(
     strategy = make_strategy(spec.strategy) if strategy is None else strategy
     dt = cfg.rates.decision_period_s
     src = spec.source if source is None else source
-    fight: Fight | None = None
+    fight: ReactivePerson | None = None
+    feed: PersonFeed | None = None
     if src:
-        if src.startswith("udp:"):
-            raise ConfigError("the fight reads a person from a motion file or the procedural "
-                              "person; the live stream is read by the imitate scenario",
-                              field="source")
-        person_at, length = _file_person(src, dt)
-        duration = min(duration, length)
-    else:
-        fight = procedural_person(spec, seed, duration + 1.0, dt)
-        n = fight.person.shape[0]
+        feed, length = _feed_person(src, dt)
+        duration = duration if length is None else min(duration, length)
 
-        def person_at(t: float) -> tuple[np.ndarray, str, str]:
-            i = min(int(round(t / dt)), n - 1)
-            return fight.person[i], str(fight.person_labels[i]), str(fight.person_support[i])
+        def person_at(t: float) -> tuple[np.ndarray, str, str] | None:
+            f = feed.frame_at(t)  # type: ignore[union-attr]
+            return None if f is None else (f.q, "", "double")
+    else:
+        fight = procedural_person(spec, seed, dt)
+        person_at = fight.frame
 
     current: dict[str, Any] = {"q": None, "support": "double"}
 
@@ -166,23 +175,29 @@ def run_fight(
                          robot_hysteresis=spec.robot_hysteresis,
                          temperature=float(model.info.get("config", {}).get(
                              "temperature", spec.training.temperature)))
+    if fight is not None:
+        rest = model.robot_space.index("guard")
+        fight.robot_busy = lambda: (ref.player.current is not None
+                                    and ref.player.current.symbol != rest)
     body = BodyPoints()
     hits = HitTest()
-    onsets = [] if fight is None else [(a.name, a.onset * dt, a.end * dt) for a in fight.attacks]
     person_points: list[np.ndarray] = []
     ids: list[np.ndarray] = []
     next_frame = [0.0]
+    next_tell = [1.0]
 
     def tick(m: Any, d: Any) -> None:
         if not ids:
             ids.append(np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, p)
                                  for p in PARTS]))
         t = float(d.time)
+        if progress is not None and t >= next_tell[0]:
+            next_tell[0] += 1.0
+            progress(min(t / duration, 1.0))
         if current["q"] is not None:
             pp = BodyPoints.place(body.points(current["q"], current["support"]),
                                   spec.distance_m)
-            attack = next(((i, a) for i, (a, t0, t1) in enumerate(onsets) if t0 <= t < t1),
-                          None)
+            attack = None if fight is None else fight.attack_at(t)
             cur = ref.player.current
             counter = None
             if cur is not None and t < cur.end:
@@ -203,10 +218,12 @@ def run_fight(
                               frame_rate=cfg.rates.wbc_hz)
     finally:
         ref.close()
+        if feed is not None:
+            feed.close()
     log = ref.log.arrays()
     t_end = float(res.metrics.get("sim_time_s", duration))
     if fight is not None:
-        attacks = [(a, t0_) for a, t0_, _ in onsets if t0_ < t_end]
+        attacks = [(a.name, a.onset * dt) for a in fight.attacks if a.onset * dt < t_end]
     else:
         labels = [model.person_space.names[k] for k in log["person_best"]]
         attacks = attacks_from_labels(log["t"], labels)

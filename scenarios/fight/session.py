@@ -96,10 +96,12 @@ def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: Controlle
     try:
         run = run_fight(spec, seed, duration, cfg, model=model, frame_callback=rec,
                         source=source,
-                        on_start=lambda ref, pts: holder.update(ref=ref, points=pts))
+                        on_start=lambda ref, pts: holder.update(ref=ref, points=pts),
+                        progress=lambda f: progress_bar(f"fight ({duration:.0f} s)", f))
     finally:
         if rec is not None:
             rec.close()
+    progress_bar(f"fight ({duration:.0f} s)", 1.0)
     m = run.metrics
     write_json(out / "metrics.json", m)
     run.result.recorder.plot(out / "traces.png")

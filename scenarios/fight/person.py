@@ -1,0 +1,112 @@
+"""The procedural person of an online fight, taking turns with the robot.
+
+In the training fights (:func:`~.procedural.procedural_fight`) the person waits for the
+robot's *demonstrated* reply. Online the robot's reply is its own generated motion, which
+may take longer (the whole-body controller lags fast motions; after standing on one foot the
+robot settles). :class:`ReactivePerson` therefore takes turns with the robot it faces: it
+idles (guard or idle sway) for at least ``lead_s`` at the start, and after every attack until
+the robot has been back at rest for a random ``idle_s`` [s] (uniform), then attacks (uniform
+over ``attacks``, drawn anew with the person's style). Frames are produced on demand, one
+decision period at a time; :attr:`ReactivePerson.attacks` lists the attacks so far
+(:class:`~.procedural.Attack`, frame indices), the ground truth of the score.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from mimetic_scenarios.fight.procedural import ATTACKS, Attack, PersonStyle, person_pattern
+
+__all__ = ["ReactivePerson"]
+
+_BLEND = 4  # frames from the idle pose into an attack's first frame
+
+
+class ReactivePerson:
+    """A procedural person whose attacks wait for the robot (see module doc).
+
+    Args:
+        style: the person's style. rng: its random stream. dt: frame period [s].
+        attacks: the attack patterns drawn from. idle_s: (min, max) rest of the robot
+            before the next attack [s]. lead_s: idle time at the start [s].
+        robot_busy: ``f() -> bool``, True while the robot is replying (set it after
+            construction if the robot is built later).
+    """
+
+    def __init__(self, style: PersonStyle, rng: np.random.Generator, *, dt: float = 0.03,
+                 attacks: Sequence[str] = ATTACKS, idle_s: tuple[float, float] = (0.8, 2.0),
+                 lead_s: float = 1.0, robot_busy: Callable[[], bool] | None = None) -> None:
+        self.style = style
+        self.rng = rng
+        self.dt = float(dt)
+        self.choices = tuple(attacks)
+        self.idle_s = idle_s
+        self.lead = int(round(lead_s / dt))
+        self.robot_busy = robot_busy or (lambda: False)
+        self.q: list[np.ndarray] = []
+        self.labels: list[str] = []
+        self.support: list[str] = []
+        self.attacks: list[Attack] = []
+        self._queue: list[tuple[np.ndarray, str, str]] = []
+        self._free_since: int | None = None
+        self._gap = self._draw_gap()
+        self._attacking = False
+
+    def _draw_gap(self) -> int:
+        return int(round(self.rng.uniform(*self.idle_s) / self.dt))
+
+    def _push(self, name: str, *, blend: int = 0) -> None:
+        q, sup = person_pattern(name, self.style, self.rng, dt=self.dt)
+        if blend and self.q:  # smoothstep from the current pose into the pattern's first
+            a = np.linspace(0.0, 1.0, blend + 2)[1:-1]
+            a = a * a * (3.0 - 2.0 * a)
+            lead = (1.0 - a)[:, None] * self.q[-1] + a[:, None] * q[0]
+            self._queue.extend((x, name, str(sup[0])) for x in lead)
+        self._queue.extend((q[i], name, str(sup[i])) for i in range(len(q)))
+
+    def _next(self) -> None:
+        """Produce the next frame."""
+        k = len(self.q)
+        if self._attacking and not self._queue:  # the attack is over
+            a = self.attacks[-1]
+            self.attacks[-1] = Attack(a.name, a.onset, k)
+            self._attacking = False
+            self._free_since, self._gap = None, self._draw_gap()
+        if not self._attacking:
+            if self.robot_busy():
+                self._free_since = None
+            elif self._free_since is None:
+                self._free_since = k
+            if (k >= self.lead and self._free_since is not None
+                    and k - self._free_since >= self._gap):
+                name = self.choices[int(self.rng.integers(len(self.choices)))]
+                self._queue.clear()  # the idle motion is cut: blend into the attack
+                self._push(name, blend=_BLEND)
+                start = k + (_BLEND if self.q else 0)  # the attack's own first frame
+                self.attacks.append(Attack(name, start, start))
+                self._attacking = True
+            elif not self._queue:
+                self._push("idle_sway" if self.rng.random() < 0.3 else "guard", blend=2)
+        q, label, sup = self._queue.pop(0)
+        self.q.append(q)
+        self.labels.append(label)
+        self.support.append(sup)
+
+    def attack_at(self, t: float) -> tuple[int, str] | None:
+        """``(index, pattern)`` of the attack under way at time ``t`` [s], if any."""
+        k = int(round(t / self.dt))
+        for i in range(len(self.attacks) - 1, -1, -1):
+            a = self.attacks[i]
+            if a.onset <= k and (k < a.end or (a.end == a.onset and self._attacking)):
+                return i, a.name
+            if a.onset <= k:
+                return None
+        return None
+
+    def frame(self, t: float) -> tuple[np.ndarray, str, str]:
+        """``(q (20,) [rad], pattern name, support)`` of the person at time ``t`` [s]."""
+        k = int(round(t / self.dt))
+        while len(self.q) <= k:
+            self._next()
+        return self.q[k], self.labels[k], self.support[k]
