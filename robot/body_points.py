@@ -44,14 +44,19 @@ class BodyPoints:
             raise DataFormatError("the robot's MJCF lacks a body-part geom", field="PARTS")
         self._bodies = {k: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, v)
                         for k, v in _FOOT.items()}
+        # the qpos template of a trunk at the origin, upright: only the joints change
+        self._qpos = robot_model.make_mujoco_qpos(
+            m, np.asarray(robot_model.STAND_POSE, dtype=np.float64), base_pos=np.zeros(3),
+            base_quat_wxyz=np.array([1.0, 0.0, 0.0, 0.0]))
+        self._qidx = robot_model.mujoco_qpos_indices(m)
         self._fk(np.asarray(robot_model.STAND_POSE, dtype=np.float64))
         self._nominal = {k: (self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy())
                          for k, b in self._bodies.items()}
         self._z0 = robot_model.stand_height()
 
     def _fk(self, q: np.ndarray) -> None:
-        self.data.qpos[:] = robot_model.make_mujoco_qpos(
-            self.model, q, base_pos=np.zeros(3), base_quat_wxyz=np.array([1.0, 0.0, 0.0, 0.0]))
+        self._qpos[self._qidx] = q
+        self.data.qpos[:] = self._qpos
         mujoco.mj_kinematics(self.model, self.data)
 
     def points(self, q: np.ndarray, support: str = "double") -> np.ndarray:
