@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 from collections.abc import Sequence
 
@@ -158,6 +159,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.WARNING - 10 * min(args.verbose, 2),
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # MuJoCo picks its OpenGL platform when it is first imported: an offscreen video needs
+    # MUJOCO_GL before the command's module (which imports MuJoCo) is loaded
+    video = (args.command == "demo" and not getattr(args, "no_video", True)
+             and not getattr(args, "symbols", False)) or bool(getattr(args, "video", None))
+    if video and not getattr(args, "viewer", False):
+        os.environ.setdefault("MUJOCO_GL", "egl")
     module_name, func_name = args.target.split(":")
     func = getattr(importlib.import_module(module_name), func_name)
     try:

@@ -20,7 +20,8 @@ computes:
 5. meta generation, unfolded in time exactly like the robot's own patterns
    (:class:`~mimetic.interaction.playback.PatternPlayer` on the meta space): when the
    dominant meta symbol of ``y*`` changes, its generated meta pattern (Eq. 6 with the Eq. 7
-   weights of ``y*``) starts and runs forward at its natural speed, to its end unless
+   weights of ``y*``) starts -- if the window is at the beginning of that interaction, not
+   at its end (``max_start_phase``) -- and runs forward at its natural speed, to its end unless
    another interaction takes over (a point back at the idle interaction does not cut it
    short). The meta pattern drives the interaction forward: the robot does not wait for
    its own half to be recognised before it moves. (The meta patterns are learned from the
@@ -88,6 +89,10 @@ class InteractionDecider:
         rest_symbol: the robot's symbol before the interaction starts.
         meta_rest: the meta symbol played when a meta pattern is over (None: hold).
         hysteresis: decisions a new dominant meta symbol must last before it starts.
+        max_start_phase: a meta pattern starts only where the recognised window is at most
+            this far into it (its filtered phase, :meth:`MetaSpace.phase`): a window that
+            looks like the end of an interaction -- the robot finishing its counter, the
+            partner idle -- does not start that interaction over again.
     """
 
     def __init__(
@@ -103,6 +108,7 @@ class InteractionDecider:
         rest_symbol: str = "guard",
         meta_rest: str | None = "idle",
         hysteresis: int = 2,
+        max_start_phase: float = 0.4,
     ) -> None:
         if meta.robot_dims != robot_space.n_dims or (
             meta.space.dim != robot_space.n_dims + person_space.n_dims
@@ -118,6 +124,7 @@ class InteractionDecider:
         self.strategy = strategy
         self.lookahead_s = float(lookahead_s)
         rest = None if meta_rest is None else meta.space.index(meta_rest)
+        self.max_start_phase = float(max_start_phase)
         self.player = PatternPlayer(meta.generator, hysteresis=hysteresis, rest=rest,
                                     rest_interrupts=False)
         self._points: deque[np.ndarray] = deque(maxlen=meta.span_frames)
@@ -150,7 +157,9 @@ class InteractionDecider:
         ry = self.meta.recogniser.recognise_window(np.stack(self._points))
         y_in = np.asarray(self.strategy.meta_input(ry, self.meta.space), dtype=np.float64)
         w = self.meta.compensation.weights(y_in)
-        self.player.update_weights(w, t)
+        window = np.stack(self._points)
+        self.player.update_weights(
+            w, t, allow=lambda k: self.meta.phase(window, k) <= self.max_start_phase)
         phase = self.player.phase(t)
         x_next = self.meta.robot_half(self.player.sample(t + self.lookahead_s)[0])
         self._x_robot = x_next

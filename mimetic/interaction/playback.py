@@ -125,12 +125,15 @@ class PatternPlayer:
         self._pending, self._count = -1, 0
         self._blocked = None
 
-    def update(self, point: np.ndarray, t: float) -> bool:
-        """New point ``(k,)`` at time ``t`` [s]; True when a new pattern started."""
+    def update(self, point: np.ndarray, t: float, *,
+               allow: Callable[[int], bool] | None = None) -> bool:
+        """New point ``(k,)`` at time ``t`` [s]; True when a new pattern started.
+        ``allow(k)`` (optional) may refuse to start a pattern of dominant symbol ``k``."""
         w = self.generator.weights(np.asarray(point, dtype=np.float64))
-        return self.update_weights(w, t)
+        return self.update_weights(w, t, allow=allow)
 
-    def update_weights(self, weights: np.ndarray, t: float) -> bool:
+    def update_weights(self, weights: np.ndarray, t: float, *,
+                       allow: Callable[[int], bool] | None = None) -> bool:
         """As :meth:`update`, with the Eq. 7 weights ``(N,)`` of the point."""
         w = np.asarray(weights, dtype=np.float64)
         dom = int(np.argmax(w))
@@ -156,6 +159,8 @@ class PatternPlayer:
             self._pending, self._count = dom, 0
         self._count += 1
         if cur is not None and self._count < self.hysteresis:
+            return False
+        if allow is not None and dom != self.rest and not allow(dom):
             return False
         self._start(w, t)
         return True

@@ -163,7 +163,7 @@ def demo_main(args: argparse.Namespace) -> int:
                                      "fight": to_dict(spec)})
     print(f"mimetic demo (seed {args.seed}): {m['attacks']} attacks, right replies "
           f"{m['right_reply_rate']:.0%}, reaction latency median "
-          f"{m['reaction_latency_s']['median']} s, hits taken {m['hits_taken']}, counters "
+          f"{m['reaction_latency_s']['median']:.2f} s, hits taken {m['hits_taken']}, counters "
           f"landed {m['counters_landed']}; fell: {m['fell']}, self-contacts "
           f"{m['self_contacts']}, min CoM margin {100 * m['min_com_margin_m']:.1f} cm; "
           f"{m['timing_s']['total']:.0f} s in all")
