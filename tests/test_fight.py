@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import pytest
+from mimetic_benchmarks.fight import bench_decision
 from mimetic_control.config import load_config
 from mimetic_robot import motions
 from mimetic_robot.body_points import PARTS, BodyPoints
@@ -281,3 +282,9 @@ def test_train_progress_is_reported() -> None:
     train_fight_model(FightTrainingConfig(n_fights=1, fight_s=20.0, n_robot_demos=3,
                                           n_person_demos=3, n_iter=3), progress=progress)
     assert seen[0] == 0.0 and seen[-1] == 1.0 and seen == sorted(seen)
+
+
+def test_bench_decision_step_runs() -> None:
+    r = bench_decision(np.random.default_rng(0), True, ShortCircuit())
+    assert r["proto_symbols"] == 16 and r["meta_symbols"] == 8
+    assert 0 < r["decision_step_us"]["median"] < r["hmmlearn_step_us"]["median"]

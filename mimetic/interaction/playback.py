@@ -161,6 +161,9 @@ class PatternPlayer:
         if cur is not None and self._count < self.hysteresis:
             return False
         if allow is not None and dom != self.rest and not allow(dom):
+            if cur is None and self.rest is not None:  # nothing playing yet: rest
+                self._start(np.eye(w.size)[self.rest], t)
+                return True
             return False
         self._start(w, t)
         return True
