@@ -242,19 +242,27 @@ def test_score_rows() -> None:
 
 
 def test_closed_loop_fight(model: InteractionModel) -> None:
+    """Seeds 0-2, 20 s each, in MuJoCo. Baseline when written: 8 attacks, 8 right replies,
+    3 hits, 4 counters landed, latency 0.27-0.36 s, CoM margin >= 1.26 cm; the guard-only
+    robot: 12 attacks, 11 hits."""
     cfg = load_config()
-    fight = run_fight(FightSpec(), 3, 20.0, cfg, model=model).metrics
-    hold = run_fight(FightSpec(strategy="hold"), 3, 20.0, cfg, model=model).metrics
-    for m in (fight, hold):
+    fights = [run_fight(FightSpec(), s, 20.0, cfg, model=model).metrics for s in range(3)]
+    holds = [run_fight(FightSpec(strategy="hold"), s, 20.0, cfg, model=model).metrics
+             for s in range(3)]
+    for m in fights + holds:
         assert not m["fell"]
         assert m["self_contacts"] == 0 and m["joint_limit_violations"] == 0
         assert m["nan_count"] == 0 and m["qp_failures_unrecovered"] == 0
-    assert fight["min_com_margin_m"] >= 0.008  # baseline 1.3-1.4 cm
-    assert fight["attacks"] >= 4
-    assert fight["right_reply_rate"] >= 0.75
-    assert fight["hits_taken"] < hold["hits_taken"]
-    assert fight["counters_landed"] >= 1
-    assert fight["reaction_latency_s"]["median"] <= 0.45
+    for m in fights:
+        assert m["min_com_margin_m"] >= 0.008  # baseline 1.26-1.38 cm
+        assert m["reaction_latency_s"]["median"] <= 0.45
+    attacks = sum(m["attacks"] for m in fights)
+    right = sum(a["right_reply"] for m in fights for a in m["per_attack"])
+    assert attacks >= 6 and right / attacks >= 0.75
+    hit_share = sum(m["hits_taken"] for m in fights) / attacks
+    hold_share = sum(m["hits_taken"] for m in holds) / sum(m["attacks"] for m in holds)
+    assert hit_share < hold_share - 0.2, (hit_share, hold_share)
+    assert sum(m["counters_landed"] for m in fights) >= 2
 
 
 def test_threaded_closed_loop_keeps_balance(model: InteractionModel) -> None:

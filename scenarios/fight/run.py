@@ -104,6 +104,8 @@ def _feed_person(source: str, dt: float) -> tuple[PersonFeed, float | None]:
     return feed, feed.duration
 
 
+#: attacks starting less than this before the end of a run are not scored [s]
+UNSCORED_TAIL_S = 1.0
 #: single support is kept this long after a generated pattern's foot is down [s]: the
 #: controller's smoothed reference lags the generated kicks by up to ~0.35 s, so with the
 #: library's 0.2 s the label returned to "double" while the real foot was still 6-7 cm up
@@ -222,11 +224,13 @@ def run_fight(
             feed.close()
     log = ref.log.arrays()
     t_end = float(res.metrics.get("sim_time_s", duration))
-    if fight is not None:
-        attacks = [(a.name, a.onset * dt) for a in fight.attacks if a.onset * dt < t_end]
+    if fight is not None:  # an attack in the run's last second cannot be answered: not scored
+        attacks = [(a.name, a.onset * dt) for a in fight.attacks
+                   if a.onset * dt < t_end - UNSCORED_TAIL_S]
     else:
         labels = [model.person_space.names[k] for k in log["person_best"]]
-        attacks = attacks_from_labels(log["t"], labels)
+        attacks = [a for a in attacks_from_labels(log["t"], labels)
+                   if a[1] < t_end - UNSCORED_TAIL_S]
     agg, _ = score_fight(attacks, ref.player.history, model.robot_space.names, hits, t_end)
     steps = np.asarray(log["step_s"]) * 1e6
     res.metrics.update(agg)

@@ -9,7 +9,8 @@
   kick). The next such pattern is the counter; ``counter_rate`` counts demonstrated counters.
 - **Hits taken / counters landed**: from the virtual hit test (:mod:`.hits`).
 
-Attack onsets are the procedural person's ground truth. For a recorded or live person the
+Attack onsets are the procedural person's ground truth (an attack that starts in the run's
+last second is not scored: there is no time to answer it). For a recorded or live person the
 attacks are the runs of the person's recognised symbol (an attack symbol for at least
 ``min_attack_s``), so the score then also contains the recognition's own errors.
 """
