@@ -48,7 +48,7 @@ from mimetic_robot.body_points import BodyPoints
 from mimetic_robot.motions import PATTERN_NAMES, sample_demonstration
 from mimetic_robot.support_schedule import foot_lifts
 from mimetic_scenarios.demo import DemoConfig, procedural_stream, train_procedural_space
-from mimetic_scenarios.generated import GeneratedPattern, PatternPlayer, generated_pattern
+from mimetic_scenarios.generated import GeneratedPattern, GeneratedReference, generated_pattern
 from mimetic_scenarios.imitation import (
     ImitationConfig,
     imitation_demonstrations,
@@ -163,9 +163,9 @@ def _quiet_stdout() -> Iterator[None]:
 
 
 def play(p: GeneratedPattern, ctrl_cfg: ControllerConfig, hold_before: float = 0.5,
-         hold_after: float = 1.5) -> tuple[dict[str, Any], PatternPlayer]:
+         hold_after: float = 1.5) -> tuple[dict[str, Any], GeneratedReference]:
     """Play ``p`` between guard holds [s] in the closed loop; ``(metrics, the player)``."""
-    player = PatternPlayer(p, hold_before)
+    player = GeneratedReference(p, hold_before)
     with _quiet_stdout():
         ctrl = WholeBodyController(ctrl_cfg)
     res = run_closed_loop(ctrl_cfg, player, hold_before + p.duration + hold_after,

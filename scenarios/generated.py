@@ -16,7 +16,7 @@ moving average over ``smooth_frames`` and a smoothstep blend to the guard pose o
 ``blend_frames`` at both ends (the generated first and last frames are 0.04-0.09 rad from it
 there). The support schedule is computed on the final, post-processed joints.
 
-:class:`PatternPlayer` is a :class:`mimetic_control.reference.ReferenceSource` that holds the
+:class:`GeneratedReference` is a :class:`mimetic_control.reference.ReferenceSource` that holds the
 guard pose, plays one pattern with its schedule, and holds the guard again; it logs every
 reference it hands out (time, joints, label), so a caller can check what was played.
 """
@@ -34,7 +34,7 @@ from mimetic_robot.support_schedule import support_from_motion
 from mimetic.errors import DataFormatError
 from mimetic.symbols.generation import MotionGenerator, resample
 
-__all__ = ["GeneratedPattern", "generated_pattern", "PatternPlayer"]
+__all__ = ["GeneratedPattern", "generated_pattern", "GeneratedReference"]
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ def generated_pattern(
                             weights=w)
 
 
-class PatternPlayer:
+class GeneratedReference:
     """Guard pose for ``hold_before`` [s], the pattern, then the guard pose (a reference source).
 
     Attributes:
