@@ -31,6 +31,8 @@ class VideoRecorder:
         self._renderer: mujoco.Renderer | None = None
         self._writer = None
         self.frames = 0
+        #: frames go to this hidden sibling, moved onto ``path`` by :meth:`close`
+        self._tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix or '.mp4'}")
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         if self._renderer is None:
@@ -43,20 +45,27 @@ class VideoRecorder:
             import imageio.v2 as imageio
 
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = imageio.get_writer(str(self.path), fps=self.fps, codec="libx264",
+            self._writer = imageio.get_writer(str(self._tmp), fps=self.fps, codec="libx264",
                                               macro_block_size=1)
         self._renderer.update_scene(d, camera=self.camera)
         self._writer.append_data(self._renderer.render())
         self.frames += 1
 
     def close(self) -> None:
-        """Finish the MP4."""
+        """Finish the MP4 and move it into place (atomic; nothing is left when no frame was
+        written)."""
+        wrote = self._writer is not None
         if self._writer is not None:
             self._writer.close()
             self._writer = None
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if wrote:
+            if self.frames:
+                os.replace(self._tmp, self.path)
+            else:
+                self._tmp.unlink(missing_ok=True)
 
 
 class PassiveViewer:

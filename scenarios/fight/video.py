@@ -24,7 +24,6 @@ module imports it).
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -183,7 +182,6 @@ class FightVideoRecorder(VideoRecorder):
         self.rgba = tuple(float(c) for c in rgba)
         self.height_m = float(height_m)
         self.shadows, self.reflection = bool(shadows), bool(reflection)
-        self._tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix or '.mp4'}")
         self._cam = mujoco.MjvCamera()
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         self._cam.distance, self._cam.azimuth = float(distance), float(azimuth)
@@ -235,13 +233,3 @@ class FightVideoRecorder(VideoRecorder):
         self._writer.append_data(img)
         self.frames += 1
         self.render_s += time.perf_counter() - t0
-
-    def close(self) -> None:
-        """Finish the MP4 (moved into place; nothing is left if no frame was written)."""
-        wrote = self._writer is not None
-        super().close()
-        if wrote:
-            if self.frames:
-                os.replace(self._tmp, self.path)
-            else:
-                self._tmp.unlink(missing_ok=True)

@@ -22,7 +22,6 @@ before MuJoCo is imported (importing this module imports it).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -59,7 +58,6 @@ class GhostVideoRecorder(VideoRecorder):
         self.offset = np.asarray(offset, dtype=float)
         self._model: Any = None
         self._data: Any = None
-        self._tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix or '.mp4'}")
         self._place: tuple[float, np.ndarray, np.ndarray, float] | None = None
         self._start_xy: np.ndarray | None = None
 
@@ -142,13 +140,3 @@ class GhostVideoRecorder(VideoRecorder):
         self._renderer.update_scene(dd, camera=self._cam)
         self._writer.append_data(self._renderer.render())
         self.frames += 1
-
-    def close(self) -> None:
-        """Finish the MP4 (moved into place) and free the renderer."""
-        wrote = self._writer is not None
-        super().close()
-        if wrote:
-            if self.frames:
-                os.replace(self._tmp, self.path)
-            else:
-                self._tmp.unlink(missing_ok=True)
