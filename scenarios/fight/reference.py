@@ -157,8 +157,8 @@ class FightReference:
             return
         t_dec, d, step_s = res
         self.player.update(d.x_robot_next, t_now)
-        if step_s > self.period:
-            self.decisions_late += 1
+        if self.decisions == "inline" and step_s > self.period:
+            self.decisions_late += 1  # (threaded: counted by the calls that found it busy)
         self.log.add(t_dec, label, q, d, self.decider.player.current.symbol,  # type: ignore[union-attr]
                      self.player.current.symbol, step_s)  # type: ignore[union-attr]
 
