@@ -201,7 +201,7 @@ def test_estep_underflow_falls_back_to_exact_log_space(monkeypatch):
                                  np.full((S, D), 1e-2))
     X = m.sample(12, rng)[0]
     X[1] = means[-1]
-    logB = m._log_emissions(X)[:, None, :]
+    logB = m.log_emissions(X)[:, None, :]
     log_stay, log_next = H.log_transitions(m.stay_)
     log_start = np.log(np.maximum(m.startprob_, 1e-300))
     log_start[1:] = -np.inf

@@ -154,10 +154,10 @@ class InteractionDecider:
         x_robot = self._x_robot if x_robot is None else np.asarray(x_robot, dtype=np.float64)
         joint = self.meta.joint(x_robot, rh.point)
         self._points.append(joint)
-        ry = self.meta.recogniser.recognise_window(np.stack(self._points))
+        window = np.stack(self._points)
+        ry = self.meta.recogniser.recognise_window(window)
         y_in = np.asarray(self.strategy.meta_input(ry, self.meta.space), dtype=np.float64)
         w = self.meta.compensation.weights(y_in)
-        window = np.stack(self._points)
         self.player.update_weights(
             w, t, allow=lambda k: self.meta.phase(window, k) <= self.max_start_phase)
         phase = self.player.phase(t)

@@ -20,6 +20,7 @@ import numpy as np
 
 from mimetic.errors import DataFormatError
 from mimetic.symbols.generation import MotionGenerator
+from mimetic.symbols.hmm_passes import forward_block, log_transitions
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
 from mimetic.symbols.space import ProtoSymbolSpace
 
@@ -137,23 +138,16 @@ class MetaSpace:
 
     def phase(self, window: np.ndarray, k: int) -> float:
         """Where in meta symbol ``k``'s pattern the last frame of ``window (W, D)`` is:
-        normalised time in [0, 1] of its filtered state (a forward pass with a free start at
-        the state occupancy; state ``s`` stands at the middle of its occupancy,
-        ``sum_{i<s} occ(i) + occ(s) / 2``)."""
+        normalised time in [0, 1] of its filtered state (the symbol level's forward pass with
+        a free start at the state occupancy; state ``s`` stands at the middle of its
+        occupancy, ``sum_{i<s} occ(i) + occ(s) / 2``)."""
         m = self.space.models[k]
-        X = np.asarray(window, dtype=np.float64)
-        d = X[:, None, :] - m.means_[None]
-        logB = -0.5 * ((d * d) / m.vars_[None] + np.log(2.0 * np.pi * m.vars_)[None]).sum(-1)
         occ = m.occupancy_ / m.occupancy_.sum()
+        log_stay, log_next = log_transitions(m.stay_)
         with np.errstate(divide="ignore"):
-            stay = np.log(np.clip(m.stay_, 1e-300, 1.0))
-            move = np.log(np.clip(1.0 - m.stay_, 0.0, 1.0))
-            a = np.log(occ) + logB[0]
-        for t in range(1, X.shape[0]):
-            moved = np.full_like(a, -np.inf)
-            moved[1:] = a[:-1] + move[:-1]
-            a = np.logaddexp(a + stay, moved) + logB[t]
+            log_start = np.log(occ)
+        logB = m.log_emissions(np.asarray(window, dtype=np.float64))[:, None, :]
+        _, alpha = forward_block(logB, None, log_start, log_stay, log_next, keep=True)
+        a = alpha[-1, 0]  # type: ignore[index]
         p = np.exp(a - a.max())
-        p /= p.sum()
-        centres = np.cumsum(occ) - 0.5 * occ
-        return float(p @ centres)
+        return float(p @ (np.cumsum(occ) - 0.5 * occ) / p.sum())

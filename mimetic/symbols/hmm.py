@@ -229,7 +229,7 @@ class LeftRightHMM:
         return occ / occ.sum()
 
     # -- emissions ------------------------------------------------------------------------------
-    def _log_emissions(self, X: np.ndarray) -> np.ndarray:
+    def log_emissions(self, X: np.ndarray) -> np.ndarray:
         """``(T, S)`` log-densities of the frames ``X (T, D)`` under each state."""
         W2, W1, c = emission_params(self.means_, self.vars_, self.means_.mean(axis=0))
         Xc = X - self.means_.mean(axis=0)
@@ -346,7 +346,7 @@ class LeftRightHMM:
         self._check_fitted()
         X = check_sequence(X, "X", dim=self.n_features_in_)
         S = self.n_states_
-        logB = self._log_emissions(X)[:, None, :]
+        logB = self.log_emissions(X)[:, None, :]
         log_stay, log_next = log_transitions(self.stay_)
         if free_start:
             log_start = np.full(S, -np.log(S))

@@ -162,13 +162,15 @@ def run_fight(
         fight = procedural_person(spec, seed, dt)
         person_at = fight.frame
 
-    current: dict[str, Any] = {"q": None, "support": "double"}
+    body = BodyPoints()
+    current: dict[str, Any] = {"points": None}
 
     def person(t: float) -> tuple[np.ndarray, str] | None:
         f = person_at(t)
         if f is None:
             return None
-        current["q"], current["support"] = f[0], f[2]
+        # the person moves once a decision period: place its body then, not every tick
+        current["points"] = BodyPoints.place(body.points(f[0], f[2]), spec.distance_m)
         return f[0], f[1]
 
     ref = FightReference(model, person, strategy, annotate=annotate, decision_period=dt,
@@ -181,7 +183,6 @@ def run_fight(
         rest = model.robot_space.index("guard")
         fight.robot_busy = lambda: (ref.player.current is not None
                                     and ref.player.current.symbol != rest)
-    body = BodyPoints()
     hits = HitTest()
     person_points: list[np.ndarray] = []
     ids: list[np.ndarray] = []
@@ -196,9 +197,8 @@ def run_fight(
         if progress is not None and t >= next_tell[0]:
             next_tell[0] += 1.0
             progress(min(t / duration, 1.0))
-        if current["q"] is not None:
-            pp = BodyPoints.place(body.points(current["q"], current["support"]),
-                                  spec.distance_m)
+        pp = current["points"]
+        if pp is not None:
             attack = None if fight is None else fight.attack_at(t)
             cur = ref.player.current
             counter = None

@@ -46,12 +46,13 @@ class AttackScore:
 
 
 def _played(history: Sequence[PlayedPattern], names: Sequence[str], t_end: float
-            ) -> list[tuple[float, float, str]]:
-    """(start, played time, name) of every pattern (cut by the next one or the run's end)."""
+            ) -> list[tuple[float, float, str, int]]:
+    """(start, played time, name, history index) of every pattern (cut by the next one or
+    the run's end)."""
     out = []
     for k, p in enumerate(history):
         stop = min(p.end, history[k + 1].start if k + 1 < len(history) else t_end)
-        out.append((p.start, max(stop - p.start, 0.0), names[p.symbol]))
+        out.append((p.start, max(stop - p.start, 0.0), names[p.symbol], k))
     return out
 
 
@@ -84,7 +85,6 @@ def score_fight(attacks: Sequence[tuple[str, float]], history: Sequence[PlayedPa
         t_end: end of the run [s]. min_play_s: shortest played pattern that counts [s].
     """
     played = _played(history, names, t_end)
-    start_to_key = {p.start: k for k, p in enumerate(history)}
     rows = []
     for i, (name, onset) in enumerate(attacks):
         nxt = attacks[i + 1][1] if i + 1 < len(attacks) else t_end
@@ -96,7 +96,7 @@ def score_fight(attacks: Sequence[tuple[str, float]], history: Sequence[PlayedPa
         verdict = hits.attacks.get(i)
         landed = False
         if counter is not None:
-            c = hits.counters.get(start_to_key.get(counter[0], -1))
+            c = hits.counters.get(counter[3])
             landed = c is not None and c.verdict == "landed"
         rows.append(AttackScore(
             name, round(onset, 3), reply[2] if reply else None,
