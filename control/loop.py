@@ -36,10 +36,14 @@ from mimetic_control.reference import ReferenceSource
 from mimetic_control.support import OTHER, PHASE_CODES
 from mimetic_robot import model as robot_model
 
+_D = 0.5 ** 0.5
 NAMED_DIRECTIONS = {
     "forward": (1.0, 0.0, 0.0), "backward": (-1.0, 0.0, 0.0),
     "left": (0.0, 1.0, 0.0), "right": (0.0, -1.0, 0.0),
+    "forward_left": (_D, _D, 0.0), "forward_right": (_D, -_D, 0.0),
+    "backward_left": (-_D, _D, 0.0), "backward_right": (-_D, -_D, 0.0),
 }
+"""Unit push directions (world frame: x forward, y left): the four axes and the diagonals."""
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,8 @@ Example::
     pushes:
       - {time: 2.0, direction: forward, impulse: 1.0, duration: 0.1}
 
-``direction`` is ``forward``/``backward``/``left``/``right`` or a 2- or 3-vector (world frame).
+``direction`` is ``forward``/``backward``/``left``/``right``, a diagonal (``forward_left``,
+``forward_right``, ``backward_left``, ``backward_right``) or a 2- or 3-vector (world frame).
 """
 
 from __future__ import annotations
@@ -29,13 +30,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mimetic_control.loop import NAMED_DIRECTIONS
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.imitation.config import ImitationConfig
 from mimetic_scenarios.symbol_training import SymbolTrainingConfig, empty_range
 
 from mimetic.config import Config, field, field_like, load
 
-DIRECTION_NAMES = ("forward", "backward", "left", "right")
+DIRECTION_NAMES = tuple(NAMED_DIRECTIONS)  # the four axes and the four diagonals
+AXIS_NAMES = ("forward", "backward", "left", "right")
 PATTERN_NAMES = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kick_left",
                  "kick_right", "step_back", "idle_sway")
 
@@ -60,15 +63,13 @@ class PushSpec(Config):
             isinstance(x, int | float) and not isinstance(x, bool) for x in d
         ) and any(abs(float(x)) > 0 for x in d):
             return None
-        return ("direction", f"expected forward/backward/left/right or a non-zero 2/3-vector "
-                             f"of numbers, got {d!r}")
+        return ("direction", f"expected a named direction ({', '.join(DIRECTION_NAMES)}) or "
+                             f"a non-zero 2/3-vector of numbers, got {d!r}")
 
     def vector(self) -> tuple[float, float, float]:
         """Direction as a 3-vector (world frame, not normalised)."""
-        named = {"forward": (1.0, 0.0, 0.0), "backward": (-1.0, 0.0, 0.0),
-                 "left": (0.0, 1.0, 0.0), "right": (0.0, -1.0, 0.0)}
         if isinstance(self.direction, str):
-            return named[self.direction]
+            return NAMED_DIRECTIONS[self.direction]
         v = [float(x) for x in self.direction]
         return (v[0], v[1], v[2] if len(v) == 3 else 0.0)
 
@@ -101,7 +102,7 @@ class ReferenceSpec(Config):
 class PushSweepSpec(Config):
     """Bisection on the push impulse [N s] per direction (largest survived push)."""
 
-    directions: tuple[str, ...] = field(DIRECTION_NAMES, choices=DIRECTION_NAMES)
+    directions: tuple[str, ...] = field(AXIS_NAMES, choices=DIRECTION_NAMES)
     max_impulse: float = field(4.0, lo=0.01, hi=100.0, unit="N*s")
     tolerance: float = field(0.05, lo=0.001, hi=1.0, unit="N*s")
     push_time: float = field(1.0, lo=0.0, hi=60.0, unit="s")

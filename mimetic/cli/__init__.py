@@ -81,6 +81,59 @@ def build_parser() -> argparse.ArgumentParser:
     _add_seed(p)
     p.set_defaults(target="mimetic.cli.commands:eval_symbols_main")
 
+    # -- eval interaction (issue 12) ----------------------------------------------------
+    p = p_eval.add_parser("interaction", help="meta-space recognition of two-person "
+                          "interactions and the robot's generated replies, against baselines")
+    p.add_argument("--data", default=None, help="two-person dataset folder (SBU layout: "
+                   "sets/classes/sequences) for --cv sets")
+    p.add_argument("--cv", choices=["sets"], default=None,
+                   help="leave one two-person set out (with --data)")
+    p.add_argument("--train", nargs="+", default=None, metavar="LIST",
+                   help="pair lists ('actor reactor' per line) to train on")
+    p.add_argument("--test", nargs="+", default=None, metavar="LIST",
+                   help="pair lists to test on")
+    p.add_argument("--label-map", default=None, metavar="FILE",
+                   help="YAML mapping class names / folder numbers of one dataset onto another's")
+    p.add_argument("--json", dest="json_out", default=None, help="write the results as JSON")
+    p.add_argument("--no-cache", action="store_true",
+                   help="retarget mocap data afresh (bypass $MIMETIC_CACHE)")
+    _add_seed(p)
+    p.set_defaults(target="mimetic_benchmarks.interaction_eval:main")
+
+    # -- eval fight (issue 12) ----------------------------------------------------------
+    p = p_eval.add_parser("fight", help="the virtual fight against real attackers "
+                          "(held-out subjects' strikes streamed into the closed loop)")
+    p.add_argument("--data", required=True, help="PRECOG folder (or another strike dataset)")
+    p.add_argument("--cv", choices=["subject"], default="subject",
+                   help="leave one subject out (default)")
+    p.add_argument("--json", dest="json_out", default=None, help="write the results as JSON")
+    p.add_argument("--no-cache", action="store_true",
+                   help="retarget mocap data afresh (bypass $MIMETIC_CACHE)")
+    _add_seed(p)
+    p.set_defaults(target="mimetic_benchmarks.fight_real:main")
+
+    # -- check (issue 8) ----------------------------------------------------------------
+    p = sub.add_parser("check", help="rerun the stored stability baselines and fail on a "
+                       "regression beyond the tolerance written next to each figure")
+    p.add_argument("--quick", action="store_true", help="the quick set (what the tests run)")
+    p.add_argument("--update", action="store_true",
+                   help="rewrite the baselines from this run (only when asked)")
+    p.add_argument("--only", nargs="+", default=None, metavar="NAME",
+                   help="only these baseline entries (scenario names)")
+    p.add_argument("--json", dest="json_out", default=None, help="write the results as JSON")
+    p.set_defaults(target="mimetic_scenarios.check:main")
+
+    # -- sweep (issue 8) ----------------------------------------------------------------
+    p = sub.add_parser("sweep", help="grid or random search over controller YAML keys x "
+                       "scenarios x seeds on Ray (local by default)")
+    p.add_argument("sweep", help="sweep YAML")
+    p.add_argument("--address", default=None,
+                   help="join an existing Ray cluster (default: start a local Ray)")
+    p.add_argument("--out", default=None, help="results folder (default runs/sweep-<name>)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local Ray: CPUs to use (default all)")
+    p.set_defaults(target="mimetic_scenarios.sweep:main")
+
     # -- plot ---------------------------------------------------------------------------
     p_plot = sub.add_parser("plot", help="figures").add_subparsers(
         dest="plot_what", required=True, metavar="WHAT"
