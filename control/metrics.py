@@ -27,7 +27,6 @@ feeds after every physics step. metrics.json keys (units in the name or below):
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -207,6 +206,3 @@ class MetricsRecorder:
         plt.close(fig)
 
 
-def write_json(path: str | Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as indented JSON."""
-    Path(path).write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 from mimetic_scenarios.build import make_imitation
-from mimetic_scenarios.runner import main as run_main
+from mimetic_scenarios.run_cli import main as run_main
 from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
 
 from mimetic.errors import ConfigError, DataNotFoundError

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 import pytest
-from mimetic_scenarios.runner import main as run_main
+from mimetic_scenarios.run_cli import main as run_main
 from mimetic_scenarios.runner import run_scenario
 from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario, resolve_scenario_path
 

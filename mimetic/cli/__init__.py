@@ -173,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None, help="override duration [s]")
     p.add_argument("--source", default=None,
                    help="imitate scenarios: person file (abs. or under $MIMETIC_DATA) or udp:PORT")
-    p.set_defaults(target="mimetic_scenarios.runner:main")
+    p.set_defaults(target="mimetic_scenarios.run_cli:main")
 
     # -- retarget -----------------------------------------------------------------------
     p = sub.add_parser("retarget", help="motion capture -> robot joint trajectory (placo IK)")

@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 from mimetic_control.config import ControllerConfig, load_config
-from mimetic_control.metrics import write_json
 from mimetic_scenarios.demo import main as symbol_demo
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.plots import plot_fight_spaces, plot_fight_timeline
@@ -37,6 +36,7 @@ from mimetic_scenarios.fight.video import FightVideoRecorder
 from mimetic.config import load, to_dict
 from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
+from mimetic.outputs import write_json
 
 __all__ = ["progress_bar", "train_main", "run_fight_folder", "demo_main", "STABILITY_KEYS",
            "FIGHT_KEYS"]
