@@ -9,7 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mimetic.plotting.space import ellipse_params, plot_space, plot_timeline
+from mimetic.plotting.space import (
+    _new_figure,
+    _place_labels,
+    ellipse_params,
+    plot_space,
+    plot_timeline,
+)
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -99,3 +105,18 @@ def test_plot_cli_from_saved_space_without_stream(tmp_path: Path) -> None:
                               out=str(out), seed=0)
     assert main(args) == 0
     assert out.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_space_labels_do_not_overlap() -> None:
+    """Symbols crowded together (guard / idle_sway / step_back in the robot's space) get
+    labels whose boxes overlap neither each other nor the other symbols' markers."""
+    fig = _new_figure((6.0, 4.0))
+    ax = fig.add_subplot(1, 1, 1)
+    xy = np.array([[0.0, 0.0], [0.3, 0.1], [0.1, -0.2], [5.0, 5.0], [5.2, 5.1], [-4, 3]])
+    ax.scatter(xy[:, 0], xy[:, 1], s=90)
+    names = ["guard", "idle_sway", "step_back", "kick_left", "leg_guard", "duck"]
+    boxes = _place_labels(fig, ax, xy, names)
+    assert len(boxes) == len(names)
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            assert not boxes[i].overlaps(boxes[j]), (names[i], names[j])

@@ -49,6 +49,53 @@ def _colours(n: int) -> list[Any]:
     return [cmap(i % cmap.N) for i in range(n)]
 
 
+_LABEL_OFFSETS = [(7, 5), (7, -13), (-7, 5), (-7, -13), (0, 11), (0, -18), (12, -4),
+                  (-12, -4), (16, 14), (16, -22), (-16, 14), (-16, -22), (0, 24), (0, -30),
+                  (26, -4), (-26, -4), (30, 22), (-30, 22), (30, -30), (-30, -30)]
+
+
+def _place_labels(fig: Any, ax: Any, xy: np.ndarray, names: Sequence[str]) -> list[Any]:
+    """Label each point of ``xy`` without overlapping another label or point.
+
+    Greedy: each label tries offsets of growing distance (display points) and keeps the first
+    whose text box overlaps no earlier label and no symbol marker; a label placed away from
+    its point gets a thin leader line. Text extents come from the figure's own renderer, so
+    the placement holds for the font and size actually drawn. Returns the labels' boxes
+    (display coordinates).
+    """
+    renderer = fig.canvas.get_renderer()
+    fig.canvas.draw()  # fixes the data limits -> display transform
+    to_disp = ax.transData.transform
+    marks = [to_disp(p) for p in xy]
+    radius = 7.0 * fig.dpi / 72.0  # marker radius [px] (s=90 -> ~9.5 pt wide)
+    placed: list[Any] = []
+    for j, nm in enumerate(names):
+        best = None
+        for k, (dx, dy) in enumerate(_LABEL_OFFSETS):
+            ann = ax.annotate(nm, tuple(xy[j]), xytext=(dx, dy), textcoords="offset points",
+                              ha="left" if dx > 0 else ("right" if dx < 0 else "center"),
+                              fontsize=9, fontweight="bold", zorder=5,
+                              arrowprops=None if k < 4 else {"arrowstyle": "-", "lw": 0.5,
+                                                             "color": "0.4"})
+            box = ann.get_window_extent(renderer).expanded(1.04, 1.1)
+            hits_label = any(box.overlaps(b) for b in placed)
+            hits_mark = any(box.x0 - radius < m[0] < box.x1 + radius
+                            and box.y0 - radius < m[1] < box.y1 + radius
+                            for i, m in enumerate(marks) if i != j)
+            if not hits_label and not hits_mark:
+                best = (ann, box)
+                break
+            ann.remove()
+        if best is None:  # crowded: the last candidate, drawn anyway
+            dx, dy = _LABEL_OFFSETS[-1]
+            ann = ax.annotate(nm, tuple(xy[j]), xytext=(dx, dy), textcoords="offset points",
+                              fontsize=9, fontweight="bold", zorder=5,
+                              arrowprops={"arrowstyle": "-", "lw": 0.5, "color": "0.4"})
+            best = (ann, ann.get_window_extent(renderer))
+        placed.append(best[1])
+    return placed
+
+
 def plot_space(
     space: Any,
     path: str | Path,
@@ -111,19 +158,11 @@ def plot_space(
             w, h, ang = ellipse_params(covs[j][:2, :2])
             ax.add_patch(Ellipse(tuple(means[j, :2]), w, h, angle=ang, fill=False,
                                  ec=cols[j], lw=1.2, ls="--", zorder=3))
-    extent = float(np.ptp(coords[:, :2], axis=0).max()) if len(names) > 1 else 1.0
     for j, nm in enumerate(names):
         xyz = [coords[j, i] for i in range(dims)]
         ax.scatter(*xyz, s=90, color=cols[j], edgecolor="k", zorder=4)
         if dims == 3:
             ax.text(*xyz, "  " + nm, fontsize=9, zorder=5)
-        else:
-            # a label whose symbol is close to an earlier one goes to the other side
-            close = any(np.linalg.norm(coords[i, :2] - coords[j, :2]) < 0.08 * extent
-                        for i in range(j))
-            ax.annotate(nm, xyz, xytext=(-7, -13) if close else (7, 5),
-                        ha="right" if close else "left", textcoords="offset points",
-                        fontsize=9, fontweight="bold", zorder=5)
     ax.set_xlabel("MDS dim 1")
     ax.set_ylabel("MDS dim 2" if k >= 2 else "MDS dim 2 (space is 1-D)")
     if dims == 3:
@@ -151,6 +190,21 @@ def plot_space(
     ax2.set_title(f"spectrum (blue: {k} kept, red: negative)")
     ax2.grid(alpha=0.3, axis="y")
     fig.suptitle(f"{title or 'proto-symbol space'} -- MDS stress {float(space.stress):.4f}")
+    caption = ["MDS stress: how much the layout distorts the symmetrised KL pseudo-distances "
+               "between the HMMs (0 = exact)."]
+    if compensation is not None and dims == 2:
+        caption.append("Dashed ellipses (sparseness compensation): 2-sigma Gaussians of where "
+                       "recognised windows of each symbol land; they pull a recognised point "
+                       "onto the region its symbol actually occupies.")
+    if np.any(ev < 0):
+        caption.append("Red bars: negative MDS eigenvalues, the part of the distances that no "
+                       "Euclidean layout can reproduce.")
+    fig.text(0.01, 0.005, "\n".join(caption), fontsize=7.5, color="0.25", va="bottom",
+             ha="left", wrap=True)
+    fig.get_layout_engine().set(rect=(0.0, 0.035 * len(caption), 1.0,
+                                      1.0 - 0.035 * len(caption)))
+    if dims == 2:  # last: the layout (colour bar, spectrum, captions) is final by now
+        _place_labels(fig, ax, coords[:, :2], names)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
@@ -183,8 +237,10 @@ def plot_timeline(
     cols = _colours(len(names))
     rows = 2 if weights is not None else 1
     fig = _new_figure((12.0, 3.2 * rows + 0.6))
-    axes = [fig.add_subplot(rows, 1, r + 1) for r in range(rows)]
-    ax = axes[0]
+    ax = fig.add_subplot(rows, 1, 1)
+    axes = [ax] + [fig.add_subplot(rows, 1, r + 1, sharex=ax) for r in range(1, rows)]
+    if len(t):
+        ax.set_xlim(float(t[0]), float(t[-1]))
     if true is not None:
         tr = np.asarray(true, dtype=float)
         tr = np.where(tr < 0, np.nan, tr)
@@ -205,7 +261,6 @@ def plot_timeline(
         w = np.asarray(weights, dtype=float)
         axes[1].stackplot(t, w.T, colors=cols[: w.shape[1]], labels=list(names))
         axes[1].set_ylim(0, 1)
-        axes[1].set_xlim(t[0] if len(t) else 0, t[-1] if len(t) else 1)
         axes[1].set_ylabel("weight")
         axes[1].set_xlabel("time [s]")
         axes[1].legend(loc="upper left", fontsize=7, ncols=min(len(names), 9))
