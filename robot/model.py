@@ -39,8 +39,13 @@ through the bit masks. Robot-robot contacts are generated only for the explicit
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
 from functools import lru_cache
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mimetic_robot.description import (
@@ -263,6 +268,36 @@ def _placo_geom_names() -> dict[str, str]:
     return out
 
 
+class _Captured:
+    """What a C++ library wrote to file descriptor 1 inside :func:`_captured_stdout`."""
+
+    def __init__(self, fh: Any) -> None:
+        self._fh = fh
+
+    def text(self) -> str:
+        """The captured output so far (stripped)."""
+        self._fh.flush()
+        self._fh.seek(0)
+        return self._fh.read().decode("utf-8", "replace").strip()
+
+
+@contextlib.contextmanager
+def _captured_stdout() -> Iterator[_Captured]:
+    """Redirect the process's file descriptor 1 (C and C++ code included) into a temporary
+    file for the duration, so library chatter stays out of the command's output; the text is
+    kept for error messages."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with tempfile.TemporaryFile() as fh:
+        os.dup2(fh.fileno(), 1)
+        try:
+            yield _Captured(fh)
+        finally:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
 def load_placo(*, collision_pairs: bool = True) -> placo.HumanoidRobot:
     """Load the robot in placo (``placo.Flags.mjcf``).
 
@@ -272,10 +307,12 @@ def load_placo(*, collision_pairs: bool = True) -> placo.HumanoidRobot:
     import pinocchio as pin
     import placo
 
-    try:
-        robot = placo.HumanoidRobot(str(MJCF_PATH), placo.Flags.mjcf)
-    except RuntimeError as exc:
-        raise ModelFileError(f"placo cannot load {MJCF_PATH}: {exc}", path=str(MJCF_PATH)) from exc
+    with _captured_stdout() as chatter:  # placo prints "Loading model: ..." from C++
+        try:
+            robot = placo.HumanoidRobot(str(MJCF_PATH), placo.Flags.mjcf)
+        except RuntimeError as exc:
+            raise ModelFileError(f"placo cannot load {MJCF_PATH}: {exc} {chatter.text()}",
+                                 path=str(MJCF_PATH)) from exc
     for name, v, tau in zip(JOINT_NAMES, velocity_limits(), torque_limits(), strict=True):
         robot.set_velocity_limit(name, float(v))
         robot.set_torque_limit(name, float(tau))

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -215,3 +218,13 @@ def test_stands_passively_on_servos(mj) -> None:
     tau = np.abs(d.actuator_force[M.actuator_indices(m)])
     assert np.all(tau < 0.5 * M.torque_limits())
     assert M.self_contacts(m, d) == []
+
+
+def test_placo_load_chatter_stays_out_of_stdout() -> None:
+    """placo prints 'Loading model: ...' from C++ on every load; commands must not."""
+    code = ("from mimetic_robot.model import load_placo\n"
+            "load_placo(); load_placo(collision_pairs=False); print('done')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "done", out.stdout
+    assert "Loading model" not in out.stderr
