@@ -80,6 +80,7 @@ from mimetic.datasets.dataset import SequenceDataset
 from mimetic.errors import ConfigError
 from mimetic.evaluation.perturb import Perturbation, parse_perturb, perturb_sequence
 from mimetic.evaluation.report import format_report
+from mimetic.progress import progress
 from mimetic.symbols.generation import (
     resample,  # linear resampling on normalised time
     triple_average,
@@ -194,7 +195,7 @@ def evaluate_symbols(
     errors: list[dict[str, str]] = []
     predictions: dict[str, str] = {}
     per_fold: list[dict[str, Any]] = []
-    for fold in folds:
+    for fold in progress(folds, desc=f"eval symbols ({cv} folds)", unit="fold"):
         held = set(fold)
         avail: list[str] = []
         models = []
