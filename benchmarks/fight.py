@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 import warnings
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 
 import numpy as np
 from mimetic_benchmarks.symbols import hmmlearn_models, random_model, time_us
+from mimetic_benchmarks.targets import Target, attach, format_assessment
 from mimetic_control.config import load_config
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.run import run_fight
@@ -33,6 +33,7 @@ from mimetic.interaction.decision import InteractionDecider
 from mimetic.interaction.meta import MetaSpace
 from mimetic.interaction.playback import PatternPlayer
 from mimetic.interaction.strategy import Strategy, make_strategy
+from mimetic.outputs import write_json
 from mimetic.symbols.generation import MotionGenerator
 from mimetic.symbols.recognition import SparsenessCompensation
 from mimetic.symbols.space import ProtoSymbolSpace
@@ -120,14 +121,23 @@ def bench_rtf(quick: bool, strategies: tuple[str, ...]) -> dict[str, Any]:
 
 
 STRATEGY_NAMES = ("short_circuit", "counter")
+TARGETS = tuple(
+    t for n in STRATEGY_NAMES for t in (
+        Target(f"decision.{n}.decision_step_us.median", "<=", 1000.0, "us",
+               "a decision uses < 1/30 of the 30 ms decision period"),
+        Target(f"fight.{n}.rtf", ">=", 5.0, "x", "the headless fight >= 5x real time"),
+    )
+)
 
 
 def run(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
     """Both parts, for the short-circuit and the designed (counter) strategy."""
     rng = np.random.default_rng(seed)
-    return {"decision": {n: bench_decision(rng, quick, make_strategy(n))
-                         for n in STRATEGY_NAMES},
-            "fight": bench_rtf(quick, STRATEGY_NAMES)}
+    out = {"decision": {n: bench_decision(rng, quick, make_strategy(n))
+                        for n in STRATEGY_NAMES},
+           "fight": bench_rtf(quick, STRATEGY_NAMES)}
+    attach(out, TARGETS)
+    return out
 
 
 def format_table(r: dict[str, Any]) -> str:
@@ -149,6 +159,8 @@ def format_table(r: dict[str, Any]) -> str:
                      f"(target >= 5, ratio {g['rtf'] / 5:.2f}); decision step in the fight "
                      f"median {g['decision_step_us']['median']:.0f} us; late decisions "
                      f"{g['decisions_late']}; fell {g['fell']}")
+    if "targets" in r:
+        lines.append(format_assessment(r["targets"]))
     return "\n".join(lines)
 
 
@@ -159,5 +171,5 @@ def main(args: argparse.Namespace) -> int:
     out = getattr(args, "json_out", None)
     if out:
         Path(out).parent.mkdir(parents=True, exist_ok=True)
-        Path(out).write_text(json.dumps(result, indent=2) + "\n")
+        write_json(out, result)
     return 0

@@ -22,24 +22,29 @@ Measured in one process with :func:`time.perf_counter` after a warm-up:
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
 from pathlib import Path
 
 import numpy as np
+from mimetic_benchmarks.targets import Target, attach, format_assessment
 from mimetic_robot import model as M
 from mimetic_robot.filtering import KalmanConfig, body_scale, design_filterpy, filter_positions
 from mimetic_robot.retarget import OnlineRetargeter, Retargeter
 
 from mimetic.errors import MimeticError
 from mimetic.mocap.registry import load_motion
+from mimetic.outputs import write_json
 from mimetic.paths import dataset_dir
 
 __all__ = ["main", "synthetic_clip"]
 
 TARGET_FPS = 300.0
 TARGET_MS = 3.0
+TARGETS = (
+    Target("offline_fps", ">=", TARGET_FPS, "frames/s", "a 30 s Kinect clip in < 3 s"),
+    Target("online_ms.p99", "<=", TARGET_MS, "ms", "one 30 Hz frame in < 1/10 of its period"),
+)
 
 
 def synthetic_clip(n_frames: int, *, seed: int = 0, noise: float = 0.02,
@@ -159,7 +164,6 @@ def main(args: argparse.Namespace) -> int:
             "p99": float(np.percentile(lat_ms, 99)),
             "max": float(lat_ms.max()),
         },  # fmt: skip
-        "targets": {"offline_fps_min": TARGET_FPS, "online_ms_max": TARGET_MS},
         "clip": {
             "frames": n,
             "dt": dt,
@@ -172,6 +176,7 @@ def main(args: argparse.Namespace) -> int:
         "machine": {"python": platform.python_version(), "processor": platform.processor()},
         "quick": quick,
     }
+    rows = attach(result, TARGETS)
     om = result["online_ms"]
     kal = result["kalman"]
     print(f"offline: {offline_fps:.0f} frames/s (filter + RTS + IK, {n} frames; target >= "
@@ -187,7 +192,8 @@ def main(args: argparse.Namespace) -> int:
         else:
             print(f"{name}: {info['frames']} frames, {info['offline_fps']:.0f} frames/s, quality "
                   f"median {info['quality_median']:.2e} p95 {info['quality_p95']:.2e}")  # fmt: skip
+    print(format_assessment(rows))
     if getattr(args, "json_out", None):
         Path(args.json_out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json_out).write_text(json.dumps(result, indent=2))
+        write_json(args.json_out, result)
     return 0

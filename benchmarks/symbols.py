@@ -25,7 +25,6 @@ The machine is shared: treat the numbers as orders of magnitude; the ratios are 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import time
 import warnings
@@ -34,7 +33,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mimetic_benchmarks.targets import Target, attach, format_assessment
 
+from mimetic.outputs import write_json
 from mimetic.symbols.hmm import LeftRightHMM
 from mimetic.symbols.hmm_bank import HMMBank
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
@@ -179,6 +180,17 @@ def bench_fit(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
     }
 
 
+TARGETS = (
+    Target("score_speedup.16", ">=", 10.0, "x", "bank vs hmmlearn's per-model loop, 16 symbols"),
+    Target("score_us.256", "<=", 3000.0, "us", "256 symbols scored well inside the 30 ms "
+           "decision period"),
+    Target("step_us", "<=", 1000.0, "us", "a recognition step uses < 1/30 of the 30 ms period"),
+    Target("fit_speedup", ">=", 1.0, "x", "Baum-Welch no slower than hmmlearn (log)"),
+    Target("score_max_abs_diff.16", "<=", 1e-6, "", "the same scores as hmmlearn"),
+    Target("fit_loglik_rel_diff", "<=", 1e-6, "", "the same fitted likelihood as hmmlearn"),
+)
+
+
 def run(quick: bool = False, seed: int = 0) -> dict[str, Any]:
     """Run all parts and return the result dict (JSON-ready)."""
     rng = np.random.default_rng(seed)
@@ -187,6 +199,7 @@ def run(quick: bool = False, seed: int = 0) -> dict[str, Any]:
     out.update(bench_scoring(rng, quick))
     out.update(bench_step(rng, quick))
     out.update(bench_fit(rng, quick))
+    attach(out, TARGETS)
     return out
 
 
@@ -210,6 +223,8 @@ def format_table(r: dict[str, Any]) -> str:
     lines.append(f"fit_speedup {r['fit_speedup']:.2f}x (vs scaling "
                  f"{r['fit_speedup_vs_scaling']:.2f}x), fit_loglik_rel_diff "
                  f"{r['fit_loglik_rel_diff']:.2e}")
+    if "targets" in r:
+        lines.append(format_assessment(r["targets"]))
     return "\n".join(lines)
 
 
@@ -227,6 +242,6 @@ def main(args: argparse.Namespace) -> int:
     out = getattr(args, "json_out", None)
     if out:
         Path(out).parent.mkdir(parents=True, exist_ok=True)
-        Path(out).write_text(json.dumps(result, indent=2))
+        write_json(out, result)
         print(f"wrote {out}")
     return 0
