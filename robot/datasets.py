@@ -22,7 +22,8 @@ function, re-exported here on purpose so that a caller who imports it gets every
 ``sbu-pairs``
     An SBU Kinect Interaction folder (``Train.txt`` and/or ``Test.txt`` beside
     ``Skeletons_Check``; both lists are read, every pair once) or one pair-list file. The label
-    is the class (the class folder of the actor file); the subject is the SBU set
+    is the class (the class folder of the actor file: numbered ``01``..``08`` or named by the
+    label, ``punching/3/skeleton_A.mat``); the subject is the SBU set
     (``"sbu_s01s02"``: the two people of the set, the finest grouping the data allow, see
     ``docs/mocap-data-notes.md``). ``roles`` chooses which persons become sequences:
     ``"actor"`` (default: the person who performs the class's action -- a reactor's motion,
@@ -34,7 +35,11 @@ function, re-exported here on purpose so that a caller who imports it gets every
     labels named ``"none"`` and unlabelled frames (-1) are skipped.
 
 
-``cache=False`` (``mimetic eval symbols --no-cache``) bypasses the cache.
+``cache=False`` (``mimetic eval symbols --no-cache``) bypasses the cache. Every loader refuses
+a frame whose label is not among its source's declared labels (file, frame, accepted labels);
+the mocap loaders refuse impossible coordinates (:mod:`mimetic.mocap.checks`).
+``joint_order="openni"`` (``--joint-order openni``) reads SBU-layout Kinect files written in
+OpenNI joint order.
 """
 
 from __future__ import annotations
@@ -63,7 +68,9 @@ from mimetic.datasets.dataset import (
 )
 from mimetic.datasets.quirks import Quirk
 from mimetic.errors import ConfigError, DataFormatError, MimeticError
-from mimetic.mocap.pairs import iter_pairs
+from mimetic.mocap.checks import check_labels
+from mimetic.mocap.kinect_joints import JOINT_ORDERS
+from mimetic.mocap.pairs import SBU_PAIR_CONFIG, iter_pairs
 from mimetic.mocap.precog import load_precog
 from mimetic.mocap.registry import load_motion
 
@@ -110,13 +117,18 @@ def segments_dataset(
     :func:`mimetic_robot.retarget_io.to_sequence_dataset` for names and subjects.
 
     Raises:
-        DataFormatError: no segment left (naming ``source``), or ``min_frames`` < 2.
+        DataFormatError: no segment left (naming ``source``), ``min_frames`` < 2, or a frame
+            whose label is not among its motion's ``label_names`` (naming the motion's file,
+            the frame and the accepted labels; it would otherwise become a class of its own).
     """
     if int(min_frames) < MIN_FRAMES:
         raise DataFormatError(f"min_frames must be >= {MIN_FRAMES}, got {min_frames}",
                               path=source, field="min_frames")
     if not results:
         raise DataFormatError("no motion could be retargeted", path=source, field="motions")
+    for res in results:
+        check_labels(res.labels, res.label_names, path=res.meta.get("source") or source,
+                     allow=(-1,))
     names = {s.lower() for s in skip_names}
     skip = {int(s) for s in skip_labels}
     for res in results:
@@ -264,7 +276,8 @@ def _is_sbu(path: Path) -> bool:
 
 def load_sbu_dataset(path: str | Path, *, cache: bool = True, roles: str = "actor",
                      min_frames: int = DEFAULT_MIN_FRAMES,
-                     cache_root: str | Path | None = None) -> SequenceDataset:
+                     cache_root: str | Path | None = None,
+                     joint_order: str = "sbu") -> SequenceDataset:
     """SBU Kinect Interaction pairs (see ``roles`` in the module docstring).
 
     Args:
@@ -273,8 +286,15 @@ def load_sbu_dataset(path: str | Path, *, cache: bool = True, roles: str = "acto
         roles: ``"actor"``, ``"split"`` or ``"both"``.
         min_frames: shortest sequence kept [frames].
         cache_root: cache folder (default :func:`cache_dir`).
+        joint_order: the Kinect files' joint order, ``"sbu"`` or ``"openni"``
+            (:mod:`mimetic.mocap.kinect_joints`; ``mimetic eval symbols --joint-order``).
     """
     _check_roles(roles)
+    if joint_order not in JOINT_ORDERS:
+        raise ConfigError(f"unknown joint order {joint_order!r}: expected one of "
+                          f"{', '.join(JOINT_ORDERS)}", field="--joint-order")
+    config = dataclasses.replace(SBU_PAIR_CONFIG, require_label=True,
+                                 loader_options={"joint_order": joint_order})
     p = Path(path)
     lists = _pair_lists(p)
     if not lists:
@@ -283,7 +303,7 @@ def load_sbu_dataset(path: str | Path, *, cache: bool = True, roles: str = "acto
     motions = []
     seen: set[tuple[str, str]] = set()
     for lp in lists:
-        for pair in iter_pairs(lp):
+        for pair in iter_pairs(lp, config=config):
             key = (pair.actor.source, pair.reactor.source)
             if key in seen:
                 continue
@@ -296,7 +316,10 @@ def load_sbu_dataset(path: str | Path, *, cache: bool = True, roles: str = "acto
                     for lab in np.unique(m.labels):
                         names.setdefault(int(lab), f"{int(lab)}:{role}")
                     m = dataclasses.replace(m, label_names=names)
-                motions.append((m, m.source, f"sbu:{role}"))
+                # the joint order changes the positions: part of the cache key (the default
+                # keeps the keys of earlier runs)
+                variant = f"sbu:{role}" + ("" if joint_order == "sbu" else f":{joint_order}")
+                motions.append((m, m.source, variant))
     rc = RetargetCache(cache_root, enabled=cache)
     results, quirks = retarget_motions(motions, cache=rc)
     return segments_dataset(results, skip_names=(), min_frames=min_frames, quirks=quirks,
@@ -325,8 +348,10 @@ def load_npz_dataset(path: str | Path, *, min_frames: int = DEFAULT_MIN_FRAMES
     files = _npz_files(p)
     if not files:
         raise DataFormatError("no .npz file", path=p)
-    return segments_dataset([load_retargeted(f) for f in files], min_frames=min_frames,
-                            source=p)
+    results = [load_retargeted(f) for f in files]
+    for f, res in zip(files, results, strict=True):
+        check_labels(res.labels, res.label_names, path=f, allow=(-1,))
+    return segments_dataset(results, min_frames=min_frames, source=p)
 
 
 register_loader("precog", _is_precog, load_precog_dataset)

@@ -167,3 +167,18 @@ def test_real_mimesis_dataset(dataset) -> None:
     kinds = [q.kind for q in ds.quirks]
     assert kinds.count("extra_pose_row") == 14 and kinds.count("sampling_time_header") == 2
     assert kinds.count("duplicate") == 1 and kinds.count("jump") > 10
+
+
+def test_impossible_joint_angle_names_file_line_and_field(tmp_path: Path) -> None:
+    q = np.zeros((4, 2))
+    (tmp_path / "ok").mkdir()
+    (tmp_path / "bad").mkdir()
+    _write_beh(tmp_path / "ok" / "a.beh", q + 99.0, label="a")  # within the 100 rad bound
+    assert load_dataset(tmp_path / "ok").dim == 2
+    q[2, 1] = 1e300
+    _write_beh(tmp_path / "bad" / "b.beh", q, label="b")
+    with pytest.raises(DataFormatError, match=r"joint angle 1e\+300 rad is beyond \+-100 rad"
+                       ) as ei:
+        load_dataset(tmp_path / "bad")
+    assert ei.value.path == str(tmp_path / "bad" / "b.beh") and ei.value.field == "angle[1]"
+    assert ei.value.line is not None and "pose 2" in str(ei.value)

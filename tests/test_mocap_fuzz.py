@@ -78,7 +78,7 @@ def _precog_text() -> str:
     rng = np.random.default_rng(0)
     rows = ["; ".join(KINECT_V1_JOINTS)]
     for t in range(4):
-        xyz = rng.normal(size=(20, 3))
+        xyz = 0.3 * rng.normal(size=(20, 3)) + [0.0, 0.0, 2.5]  # a cloud of body size
         rows.append(";".join(" ".join(f"{v:.5f}" for v in p) for p in xyz) + f";{t % 3}")
     return "\n".join(rows)
 

@@ -29,6 +29,9 @@ the result, never silently:
 * ``jump``: any other one-frame jump larger than ``jump_threshold`` [rad] is left as it is
   (some look like Euler-angle flips of the capture) and reported.
 
+A joint angle beyond :data:`MAX_ANGLE_RAD` (100 rad, 16 turns; the real files stay within
+2.85 rad) is not a joint angle: an error naming file, line and field.
+
 Malformed input raises :class:`~mimetic.errors.DataFormatError` naming the file, the 1-based
 line and what was expected. The reader is linear in the input size (no regex backtracking, no
 allocation from header counts), so it cannot hang on hostile input.
@@ -47,10 +50,12 @@ import numpy as np
 from mimetic.datasets.quirks import Quirk
 from mimetic.errors import DataFormatError, DataNotFoundError
 
-__all__ = ["BehMotion", "parse_beh", "read_beh", "MAX_DOF"]
+__all__ = ["BehMotion", "parse_beh", "read_beh", "MAX_DOF", "MAX_ANGLE_RAD"]
 
 #: Largest ``#dof`` accepted (sanity bound against garbage headers).
 MAX_DOF = 4096
+#: Largest accepted ``|joint angle|`` [rad] (16 turns; mimesis_mdb stays within 2.85 rad).
+MAX_ANGLE_RAD = 100.0
 
 # Unambiguous grammar: linear-time full match (no nested/overlapping quantifiers).
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
@@ -195,7 +200,12 @@ def parse_beh(
         values = []
         for i, field in enumerate(fields):
             name = "sampling_time" if i == 0 else f"angle[{i - 1}]"
-            values.append(_parse_number(field.strip(), path=path, line=lineno, field=name))
+            v = _parse_number(field.strip(), path=path, line=lineno, field=name)
+            if i > 0 and abs(v) > MAX_ANGLE_RAD:
+                raise DataFormatError(f"pose {len(rows)}: joint angle {v:.3g} rad is beyond "
+                                      f"+-{MAX_ANGLE_RAD:g} rad (physically impossible)",
+                                      path=path, line=lineno, field=name)
+            values.append(v)
         if values[0] <= 0:
             raise DataFormatError(f"expected a positive sampling time [ms], found "
                                   f"{_short(fields[0].strip())}", path=path, line=lineno,

@@ -4,18 +4,28 @@ World frame everywhere: right-handed, z up, metres (see :mod:`mimetic.mocap.skel
 Loaders: BVH (:mod:`~mimetic.mocap.bvh`, file format in :mod:`~mimetic.mocap.bvh_format`,
 Bandai-Namco labels in :mod:`~mimetic.mocap.bandai`), SBU Kinect Interaction ``.mat`` / raw text
 (:mod:`~mimetic.mocap.kinect`), PRECOG CSV (:mod:`~mimetic.mocap.precog`), two-person pair
-lists (:mod:`~mimetic.mocap.pairs`), and :func:`load_motion` that picks the loader.
+lists (:mod:`~mimetic.mocap.pairs`), and :func:`load_motion` that picks the loader. Every loader
+refuses coordinates no body produces and labels outside the dataset's label set
+(:mod:`~mimetic.mocap.checks`); Kinect 15-joint files are read in SBU or OpenNI joint order
+(:mod:`~mimetic.mocap.kinect_joints`), a clearly wrong order is refused.
 """
 
 from mimetic.mocap.bandai import bandai_annotation, load_bandai_bvh
 from mimetic.mocap.bvh import forward_kinematics, load_bvh
 from mimetic.mocap.bvh_format import BVHData, format_bvh, parse_bvh
 from mimetic.mocap.canonical import CANONICAL_JOINTS, CANONICAL_MAPS, CANONICAL_PARENTS
+from mimetic.mocap.checks import (
+    MAX_BODY_RADIUS_M,
+    MAX_KINECT_RANGE_M,
+    MAX_WORLD_M,
+    check_coordinates,
+    check_labels,
+)
 from mimetic.mocap.kinect import (
     SBU_FPS,
-    SBU_JOINTS,
     SBU_LABELS,
-    SBU_PARENTS,
+    class_folder_label,
+    folder_label,
     kinect_to_world,
     load_sbu_mat,
     load_sbu_text,
@@ -23,6 +33,13 @@ from mimetic.mocap.kinect import (
     sbu_path_info,
     sbu_set_persons,
     sbu_to_world,
+)
+from mimetic.mocap.kinect_joints import (
+    JOINT_ORDERS,
+    OPENNI_JOINTS,
+    SBU_JOINTS,
+    SBU_PARENTS,
+    skeleton_fit,
 )
 from mimetic.mocap.pairs import (
     SBU_PAIR_CONFIG,
@@ -50,9 +67,14 @@ __all__ = [
     "CANONICAL_MAPS",
     "CANONICAL_PARENTS",
     "InteractionPair",
+    "JOINT_ORDERS",
     "KINECT_V1_JOINTS",
     "KINECT_V1_PARENTS",
     "LOADERS",
+    "MAX_BODY_RADIUS_M",
+    "MAX_KINECT_RANGE_M",
+    "MAX_WORLD_M",
+    "OPENNI_JOINTS",
     "PRECOG_FPS",
     "PRECOG_LABELS",
     "PairConfig",
@@ -63,7 +85,11 @@ __all__ = [
     "SBU_PARENTS",
     "SkeletonMotion",
     "bandai_annotation",
+    "check_coordinates",
+    "check_labels",
+    "class_folder_label",
     "detect_format",
+    "folder_label",
     "format_bvh",
     "forward_kinematics",
     "iter_pairs",
@@ -83,5 +109,6 @@ __all__ = [
     "sbu_path_info",
     "sbu_set_persons",
     "sbu_to_world",
+    "skeleton_fit",
     "yup_to_zup",
 ]

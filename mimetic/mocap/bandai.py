@@ -17,6 +17,7 @@ from typing import Any
 from mimetic.errors import DataFormatError
 from mimetic.mocap._io import read_text
 from mimetic.mocap.bvh import load_bvh
+from mimetic.mocap.checks import format_labels
 from mimetic.mocap.skeleton import SkeletonMotion
 
 
@@ -26,7 +27,7 @@ def bandai_annotation(path: str | Path) -> tuple[int, dict[int, str]] | None:
     Returns ``(label, label_names)`` with ``label`` the 0-based ``"content"`` index of the
     JSON and ``label_names`` read from ``../cfg/content_label.txt`` (the ``dataset-1_`` prefix
     dropped), or None when the clip has no JSON. Label names fall back to numbers when the
-    ``cfg`` folder is missing.
+    ``cfg`` folder is missing; with it, a ``"content"`` beyond its list is an error.
     """
     p = Path(path)
     js = p.with_suffix(".json")
@@ -46,6 +47,10 @@ def bandai_annotation(path: str | Path) -> tuple[int, dict[int, str]] | None:
     if cfg.is_file():
         rows = [s.strip() for s in read_text(cfg).splitlines() if s.strip()]
         names = {i: re.sub(r"^dataset-\d+_", "", s) for i, s in enumerate(rows)}
+        if label not in names:
+            raise DataFormatError(f'"content" is {label}, not one of the {len(names)} labels of '
+                                  f"{cfg} (0..{len(names) - 1}: {format_labels(names)})",
+                                  path=js, field="content")
     return label, names or {label: str(label)}
 
 

@@ -21,6 +21,13 @@ Conventions chosen here:
   millimetres (0.001). Files in other units (e.g. inches) need an explicit ``scale``.
 - ``fps = 1 / Frame Time``, snapped to the nearest integer when within 0.01 % (so
   ``0.0333333`` gives 30.0).
+- Plausibility (:mod:`mimetic.mocap.checks`): after scaling, a joint beyond 1 km from the
+  origin is an error naming the file, frame and joint. A skeleton recognised as a person's
+  (its joint names match a :data:`~mimetic.mocap.canonical.CANONICAL_MAPS` entry, e.g.
+  Bandai-Namco's) must also keep every joint within 2 m of the median of its joints in each
+  frame (roots excepted: a root such as Bandai-Namco's ``joint_Root`` may stay at the origin
+  while the body walks away); a wrong ``scale`` shows up here. Other hierarchies (toy or
+  non-human skeletons) get only the 1 km bound.
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ import numpy as np
 from mimetic.errors import DataFormatError
 from mimetic.mocap._io import decode_text, read_text
 from mimetic.mocap.bvh_format import BVHData, parse_bvh
+from mimetic.mocap.canonical import detect_format
+from mimetic.mocap.checks import MAX_BODY_RADIUS_M, MAX_WORLD_M, check_coordinates
 from mimetic.mocap.rotations import as_rotation, euler_wxyz, quat_multiply
 from mimetic.mocap.skeleton import SkeletonMotion, yup_to_zup
 
@@ -153,8 +162,13 @@ def load_bvh(
     if not np.all(np.isfinite(pos)):
         raise DataFormatError("forward kinematics overflowed (values too large)", path=path)
     n_t = data.n_frames
+    names = tuple(data.names[j] for j in keep)
+    human = detect_format(names) is not None
+    check_coordinates(pos, np.ones(pos.shape[:2], dtype=bool), names, path=path,
+                      max_abs=MAX_WORLD_M, max_radius=MAX_BODY_RADIUS_M if human else np.inf,
+                      radius_skip=[j for j, p in enumerate(parents) if p < 0])
     return SkeletonMotion(
-        joint_names=tuple(data.names[j] for j in keep),
+        joint_names=names,
         positions=pos,
         rotations=quat[:, keep],
         parents=parents,

@@ -13,8 +13,15 @@ SBU specifics (see ``../shared/data/SOURCES.md``):
   ``Y = 0.96 - 1.92 y``, ``Z = 1.28 z``, then :func:`kinect_to_world`.
 - 15 joints in the order of :data:`SBU_JOINTS`; the kinematic tree :data:`SBU_PARENTS` is the
   usual Kinect one rooted at the torso. 15 fps (:data:`SBU_FPS`, per SBU's documentation).
-- A joint is invalid where the file has NaN or exactly (0, 0, 0) (the normalised values).
-- Label = class folder (``01`` .. ``08``, :data:`SBU_LABELS`), ``set`` = the ``sNNsMM`` folder.
+  Files in OpenNI joint order (same layout) are read with ``joint_order="openni"``; a clip whose
+  bones only fit the other order is refused (:mod:`mimetic.mocap.kinect_joints`).
+- A joint is invalid where the file has NaN or exactly (0, 0, 0) (the normalised values);
+  ``inf`` and coordinates no body produces are errors (:mod:`mimetic.mocap.checks`: a joint
+  beyond 10 m from the sensor or 2 m from its skeleton's median joint).
+- Label = class folder, numbered (``01`` .. ``08``, :data:`SBU_LABELS`) or named by the label
+  (``punching/3/skeleton_A.mat``; :func:`class_folder_label`); a numbered class folder of the
+  SBU layout that is not a label (``s01s02/09/001``) is an error. ``set`` = the ``sNNsMM``
+  folder.
   ``subject`` is ``"sbu_sNNsMM"``: the pair of participants. Which of the two a skeleton
   belongs to cannot be read from the files (``Skeletons_Check`` swaps the raw files' person
   order in about half of the pairs so that A is the actor); :func:`sbu_set_persons` gives the two
@@ -26,34 +33,18 @@ SBU specifics (see ``../shared/data/SOURCES.md``):
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from mimetic.errors import DataFormatError
 from mimetic.mocap._io import read_text
+from mimetic.mocap.checks import MAX_KINECT_RANGE_M, check_coordinates, check_labels, format_labels
+from mimetic.mocap.kinect_joints import SBU_JOINTS, SBU_PARENTS, check_joint_order, to_sbu_order
 from mimetic.mocap.matv5 import read_mat
 from mimetic.mocap.skeleton import SkeletonMotion
 
-SBU_JOINTS: tuple[str, ...] = (
-    "head",
-    "neck",
-    "torso",
-    "left_shoulder",
-    "left_elbow",
-    "left_hand",
-    "right_shoulder",
-    "right_elbow",
-    "right_hand",
-    "left_hip",
-    "left_knee",
-    "left_foot",
-    "right_hip",
-    "right_knee",
-    "right_foot",
-)
-#: Parent of each SBU joint (index into :data:`SBU_JOINTS`), torso as the root.
-SBU_PARENTS: tuple[int, ...] = (1, 2, -1, 1, 3, 4, 1, 6, 7, 2, 9, 10, 2, 12, 13)
 SBU_FPS = 15.0
 SBU_LABELS: dict[int, str] = {
     1: "approaching",
@@ -112,8 +103,61 @@ def sbu_path_info(path: str | Path) -> dict[str, str | int | None]:
     return info
 
 
+def folder_label(name: str, label_names: Mapping[int, str]) -> int | None:
+    """The label a class folder ``name`` stands for, or None.
+
+    ``name`` is a label number (``"08"``, ``"8"``) or a label name of ``label_names``
+    (``"punching"``, ``"Shaking Hands"``, ``"shaking-hands"``: case, spaces and hyphens do
+    not matter).
+    """
+    if name.isascii() and name.isdigit() and len(name) <= 9:
+        lab = int(name)
+        return lab if lab in label_names else None
+    key = _norm(name)
+    return next((k for k, v in sorted(label_names.items()) if _norm(v) == key), None)
+
+
+def _norm(name: str) -> str:
+    return re.sub(r"[\s\-]+", "_", name.strip().lower())
+
+
+def class_folder_label(
+    path: str | Path,
+    label_names: Mapping[int, str] | None = None,
+    *,
+    strict: bool = True,
+) -> int | None:
+    """The class label of a sequence from its class folder, numbered or named by the label.
+
+    Layout ``[.../<set>]/<class>/<rep>/<file>``: ``path`` is the file (``<class>`` is the
+    folder two above it) or the sequence folder ``<class>/<rep>``. ``<class>`` is a label
+    number (``08`` or ``8``) or a label name (``punching``, ``Shaking Hands``,
+    ``shaking-hands``: case, spaces and hyphens do not matter).
+
+    Args:
+        path: a sequence file (``.mat`` / ``.txt`` or an existing file) or sequence folder.
+        label_names: the declared labels (default :data:`SBU_LABELS`).
+        strict: raise when the folder is not a label; else return None.
+
+    Raises:
+        DataFormatError: (``strict``) the folder is neither a declared number nor a declared
+            name; the message lists the accepted labels.
+    """
+    p = Path(path)
+    names = SBU_LABELS if label_names is None else label_names
+    is_file = p.suffix.lower() in (".mat", ".txt") or p.is_file()
+    k = 3 if is_file else 2
+    comp = p.parts[-k] if len(p.parts) >= k else None
+    label = None if comp is None else folder_label(comp, names)
+    if label is None and strict:
+        what = "no class folder" if comp is None else f"class folder {comp!r} is not a label"
+        raise DataFormatError(f"{what}; expected a number or a name of the labels "
+                              f"({format_labels(names)})", path=p, field="label")
+    return label
+
+
 def _motion_from_normalised(
-    xyz: np.ndarray,
+    cols: np.ndarray,
     *,
     path: str | Path,
     label: int | None,
@@ -121,12 +165,32 @@ def _motion_from_normalised(
     subject: str | None,
     person: int | None,
     fps: float,
+    joint_order: str,
+    lines: list[int] | None = None,
+    prefix: str = "",
 ) -> SkeletonMotion:
+    """(T, 15, 3) normalised columns in ``joint_order`` -> checked motion in SBU order."""
+    xyz = to_sbu_order(cols, joint_order, path=path)
+    names = tuple(prefix + n for n in SBU_JOINTS)
     n_t = xyz.shape[0]
+    if np.isinf(xyz).any():
+        t, j = (int(v) for v in np.argwhere(np.isinf(xyz).any(axis=-1))[0])
+        raise DataFormatError(f"frame {t}, joint {names[j]!r}: infinite coordinate; expected "
+                              "a number (NaN marks a missing joint)", path=path,
+                              line=None if lines is None else lines[t], field=names[j])
     valid = np.all(np.isfinite(xyz), axis=-1) & ~np.all(xyz == 0.0, axis=-1)
     with np.errstate(all="ignore"):
         pos = sbu_to_world(xyz)
     pos[~valid] = np.nan
+    check_coordinates(pos, valid, names, path=path, max_abs=MAX_KINECT_RANGE_M, lines=lines,
+                      origin="the sensor")
+    with np.errstate(all="ignore"):
+        world_cols = sbu_to_world(cols)
+    world_cols[~(np.all(np.isfinite(cols), axis=-1) & ~np.all(cols == 0.0, axis=-1))] = np.nan
+    check_joint_order(world_cols, joint_order, path=path)
+    labels = None if label is None else np.full(n_t, int(label), dtype=np.int64)
+    if labels is not None:
+        check_labels(labels, label_names, path=path)
     return SkeletonMotion(
         joint_names=SBU_JOINTS,
         positions=pos,
@@ -134,7 +198,7 @@ def _motion_from_normalised(
         parents=SBU_PARENTS,
         fps=fps,
         valid=valid,
-        labels=None if label is None else np.full(n_t, int(label), dtype=np.int64),
+        labels=labels,
         label_names=label_names,
         subject=subject,
         source=str(path),
@@ -143,14 +207,21 @@ def _motion_from_normalised(
 
 
 def _defaults(path: str | Path, label: int | None, subject: str | None,
-              label_names: dict[int, str] | None):
+              label_names: dict[int, str] | None
+              ) -> tuple[int | None, str | None, dict[int, str]]:
     info = sbu_path_info(path)
-    if label is None and info["label"] is not None:
-        label = int(info["label"])  # type: ignore[arg-type]
-    if subject is None and info["set"] is not None:
-        subject = f"sbu_{info['set']}"
     if label_names is None:
         label_names = dict(SBU_LABELS)
+    if label is None:
+        label = class_folder_label(path, label_names, strict=False)
+        # the SBU layout <set>/<class>/<rep>/<file> with a numbered class folder: the number
+        # must be a label (a folder named otherwise is another layout: unlabelled)
+        parts = Path(path).parts
+        if label is None and len(parts) >= 4 and _SET_RE.match(parts[-4]) is not None \
+                and parts[-3].isdigit():
+            class_folder_label(path, label_names)  # raises, naming the folder and the labels
+    if subject is None and info["set"] is not None:
+        subject = f"sbu_{info['set']}"
     return label, subject, label_names
 
 
@@ -163,17 +234,26 @@ def load_sbu_mat(
     subject: str | None = None,
     person: int | None = None,
     fps: float = SBU_FPS,
+    joint_order: str = "sbu",
 ) -> SkeletonMotion:
     """Load one SBU ``skeleton_A.mat`` / ``skeleton_B.mat`` (MATLAB v5, ``curve_B`` 45 x T).
 
     Args:
         path: the .mat file.
         variable: the MATLAB variable holding the skeleton.
-        label: class label for every frame; default from the class folder (None if absent).
+        label: class label for every frame; default from the class folder (numbered or named,
+            :func:`class_folder_label`; None if absent). Must be one of ``label_names``.
         label_names: default :data:`SBU_LABELS`.
         subject: default ``"sbu_<set>"`` from the set folder (None if absent).
         person: default 1 for ``*_A.mat``, 2 for ``*_B.mat`` (the file letter), else None.
         fps: frame rate [frames/s].
+        joint_order: the file's joint order, ``"sbu"`` or ``"openni"``
+            (:mod:`mimetic.mocap.kinect_joints`); the motion is always in SBU order.
+
+    Raises:
+        DataFormatError: malformed file; a joint with an infinite coordinate, beyond 10 m from
+            the sensor or 2 m from its skeleton's median (naming frame and joint); a class
+            folder or label outside ``label_names``; bones that fit the other joint order.
     """
 
     p = Path(path)
@@ -185,24 +265,30 @@ def load_sbu_mat(
     if not 1 <= arr.shape[1] <= MAX_SBU_FRAMES:
         raise DataFormatError(f"{variable} has {arr.shape[1]} frames; expected "
                               f"1..{MAX_SBU_FRAMES}", path=p, field=variable)
-    if arr.ndim != 2 or arr.shape[0] != 45 or arr.shape[1] < 1:
-        raise DataFormatError(f"{variable} has shape {arr.shape}; expected 45 x T", path=p,
-                              field=variable)
     xyz = arr.reshape(3, 15, -1).transpose(2, 1, 0)  # (T, 15, 3)
     label, subject, label_names = _defaults(p, label, subject, label_names)
     if person is None:
         stem = p.stem.upper()
         person = 1 if stem.endswith("_A") else 2 if stem.endswith("_B") else None
     return _motion_from_normalised(xyz, path=p, label=label, label_names=label_names,
-                                   subject=subject, person=person, fps=fps)
+                                   subject=subject, person=person, fps=fps,
+                                   joint_order=joint_order)
 
 
 def read_sbu_text(path: str | Path, text: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Parse a raw SBU ``skeleton_pos.txt``: frame indices (T,) and normalised (T, 2, 15, 3).
 
     Each non-blank line: frame index, then 15 joints x (x, y, z) of person 1, then person 2,
-    comma-separated.
+    comma-separated (joints in file column order; no plausibility check: see
+    :func:`load_sbu_text`).
     """
+    frames, xyz, _ = _read_sbu_text(path, text)
+    return frames, xyz
+
+
+def _read_sbu_text(path: str | Path, text: str | None
+                   ) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """:func:`read_sbu_text` plus the 1-based line of each frame."""
     if text is None:
         text = read_text(path)
     rows: list[list[str]] = []
@@ -245,7 +331,7 @@ def read_sbu_text(path: str | Path, text: str | None = None) -> tuple[np.ndarray
         ln = line_no[int(np.flatnonzero(bad)[0])]
         raise DataFormatError("frame index is not an integer (below 2**53)", path=path,
                               line=ln, field="frame")
-    return frames.astype(np.int64), arr[:, 1:].reshape(-1, 2, 15, 3)
+    return frames.astype(np.int64), arr[:, 1:].reshape(-1, 2, 15, 3), line_no
 
 
 def _sbu_field(k: int) -> str:
@@ -264,16 +350,19 @@ def load_sbu_text(
     subject: str | None = None,
     fps: float = SBU_FPS,
     text: str | None = None,
+    joint_order: str = "sbu",
 ) -> SkeletonMotion:
     """Load one person (1 or 2) of a raw SBU ``skeleton_pos.txt``.
 
-    Label and subject default from the path as for :func:`load_sbu_mat` (note: in the raw
-    release, departing clips are in the ``01`` folders).
+    Label, subject, ``joint_order`` and the checks as for :func:`load_sbu_mat` (errors name
+    the line of the frame; note: in the raw release, departing clips are in the ``01``
+    folders).
     """
     if person not in (1, 2):
         raise DataFormatError(f"person={person!r}; expected 1 or 2", path=path, field="person")
-    _, xyz = read_sbu_text(path, text)
+    _, xyz, lines = _read_sbu_text(path, text)
     label, subject, label_names = _defaults(path, label, subject, label_names)
     return _motion_from_normalised(xyz[:, person - 1], path=path, label=label,
                                    label_names=label_names, subject=subject, person=person,
-                                   fps=fps)
+                                   fps=fps, joint_order=joint_order, lines=lines,
+                                   prefix=f"person{person}.")

@@ -8,7 +8,11 @@ Blank lines and lines starting with ``#`` are skipped.
 The class label comes from one path component of the actor file (``PairConfig.
 label_component``, counted from the end: ``-3`` is the folder two above the file, the class
 folder in SBU's ``<set>/<class>/<rep>/skeleton_A.mat``), mapped through ``label_map`` (folder
-name -> int) or, without a map, read as an integer when the folder name is digits.
+name -> int) or, without a map, read as a label number (``08``) or a label name
+(``punching/3/skeleton_A.mat``, see :func:`~mimetic.mocap.kinect.folder_label`) of
+``label_names``. A numbered folder outside ``label_names`` is an error naming the list, the line
+and the accepted labels; so is any folder that is not a label when ``require_label`` is set
+(the dataset loaders set it), otherwise such a pair is unlabelled.
 """
 
 from __future__ import annotations
@@ -23,7 +27,8 @@ import numpy as np
 
 from mimetic.errors import DataFormatError, MimeticError
 from mimetic.mocap._io import read_text
-from mimetic.mocap.kinect import SBU_LABELS
+from mimetic.mocap.checks import format_labels
+from mimetic.mocap.kinect import SBU_LABELS, folder_label
 from mimetic.mocap.registry import load_motion
 from mimetic.mocap.skeleton import SkeletonMotion
 
@@ -63,14 +68,19 @@ class PairConfig:
     Attributes:
         label_component: index into the actor path's components (negative: from the end)
             naming the class, or None for unlabelled pairs.
-        label_map: folder name -> label; None reads digit folder names as integers.
-        label_names: label -> name.
+        label_map: folder name -> label; None reads numbered or named class folders
+            (numbers and names of ``label_names``).
+        label_names: label -> name: the accepted labels.
+        require_label: a class folder that is not a label is an error (datasets, which need
+            labels); otherwise only a *numbered* folder outside ``label_names`` is, and a
+            folder named otherwise leaves the pair unlabelled (``mimetic retarget``).
         loader_options: keyword options passed to :func:`mimetic.mocap.load_motion`.
     """
 
     label_component: int | None = -3
     label_map: Mapping[str, int] | None = None
     label_names: Mapping[int, str] | None = None
+    require_label: bool = False
     loader_options: Mapping[str, Any] = field(default_factory=dict)
 
 
@@ -124,7 +134,21 @@ def _label_for(path: Path, base: Path, config: PairConfig, lp: Path, ln: int) ->
                                   f"{', '.join(map(str, config.label_map))})", path=lp, line=ln,
                                   field="label")
         return int(config.label_map[comp])
-    return int(comp) if comp.isdigit() and comp.isascii() else None
+    numbered = comp.isascii() and comp.isdigit() and len(comp) <= 9
+    if config.label_names is None:
+        if numbered:
+            return int(comp)
+        if config.require_label:
+            raise DataFormatError(f"class folder {comp!r} of {path} is not a number and no "
+                                  "label names are declared (PairConfig.label_names / "
+                                  "label_map)", path=lp, line=ln, field="label")
+        return None
+    label = folder_label(comp, config.label_names)
+    if label is None and (numbered or config.require_label):
+        raise DataFormatError(f"class folder {comp!r} of {path} is not one of the labels "
+                              f"({format_labels(config.label_names)}); expected a number or a "
+                              "name of these", path=lp, line=ln, field="label")
+    return label
 
 
 def iter_pairs(

@@ -7,7 +7,11 @@ Coordinates are the Kinect skeleton space in metres (X to the sensor's left, Y u
 the sensor), converted by :func:`~mimetic.mocap.kinect.kinect_to_world` so that the person, who
 faces the sensor, faces +x in the z-up world. Frames where the tracker lost the person are all
 zeros: their joints get ``valid = False`` (two files, Seq2_10 and Seq4_10, are zeros
-throughout). 30 fps (the Kinect v1 skeleton rate; PRECOG does not state it).
+throughout); that is the format's only missing-value convention, so NaN / inf are errors, and so
+are coordinates no body produces (beyond 10 m from the sensor or 2 m from the median of the
+skeleton's joints, :mod:`mimetic.mocap.checks`) and labels outside the dataset's label set
+(:data:`PRECOG_LABELS`), each naming the line, the frame and the joint. 30 fps (the Kinect v1
+skeleton rate; PRECOG does not state it).
 
 File names ``Seq<K>_<N>.csv``: scripted sequence K (1-6) performed by subject N (1-12; the
 stature per N is the same across sequences), so ``subject = "precog_s<NN>"``.
@@ -15,13 +19,16 @@ stature per N is the same across sequences), so ``subject = "precog_s<NN>"``.
 
 from __future__ import annotations
 
+import math
 import re
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from mimetic.errors import DataFormatError
 from mimetic.mocap._io import parse_int, read_text
+from mimetic.mocap.checks import MAX_KINECT_RANGE_M, check_coordinates, check_labels
 from mimetic.mocap.kinect import kinect_to_world
 from mimetic.mocap.skeleton import SkeletonMotion
 
@@ -76,9 +83,22 @@ def precog_file_info(path: str | Path) -> dict[str, int | None]:
 
 
 def parse_precog(
-    text: str, *, source: str | Path | None = None
+    text: str,
+    *,
+    source: str | Path | None = None,
+    label_names: Mapping[int, str] | None = PRECOG_LABELS,
 ) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """Parse PRECOG CSV text -> ``(joint_names, xyz (T, J, 3) Kinect frame [m], labels (T,))``."""
+    """Parse PRECOG CSV text -> ``(joint_names, xyz (T, J, 3) Kinect frame [m], labels (T,))``.
+
+    Args:
+        text: the file content.
+        source: the file, for messages.
+        label_names: the accepted labels (None: any 32-bit integer).
+
+    Raises:
+        DataFormatError: malformed line, NaN / inf, a coordinate no body produces or a label
+            outside ``label_names`` (naming line, frame and joint; see the module docstring).
+    """
     src = None if source is None else str(source)
     lines = text.splitlines()
     first = next((i for i, s in enumerate(lines) if s.strip()), None)
@@ -103,6 +123,7 @@ def parse_precog(
     n_j = len(names)
     rows: list[float] = []
     labels: list[int] = []
+    lines_of: list[int] = []
     for ln in range(first + 2, len(lines) + 1):
         s = lines[ln - 1].strip()
         if not s:
@@ -122,17 +143,26 @@ def parse_precog(
                 except ValueError:
                     raise DataFormatError(f"expected a number, got {tok[:40]!r}", path=src,
                                           line=ln, field=f"{names[j]}.{a}") from None
+                if not math.isfinite(v):
+                    raise DataFormatError(f"frame {len(labels)}, joint {names[j]!r}: {tok[:40]!r}"
+                                          " is not a finite number (a lost joint is written as "
+                                          "0 0 0)", path=src, line=ln, field=f"{names[j]}.{a}")
                 rows.append(v)
         lab = parse_int(fields[n_j], path=src, line=ln, field="label")
         if not -(2**31) <= lab < 2**31:
             raise DataFormatError(f"label {lab} out of range; expected a 32-bit integer",
                                   path=src, line=ln, field="label")
         labels.append(lab)
+        lines_of.append(ln)
     if not labels:
         raise DataFormatError("no frame lines after the header", path=src,
                               line=min(first + 2, len(lines)))
     xyz = np.array(rows, dtype=float).reshape(len(labels), n_j, 3)
-    return tuple(names), xyz, np.array(labels, dtype=np.int64)
+    lab_arr = np.array(labels, dtype=np.int64)
+    check_coordinates(xyz, ~np.all(xyz == 0.0, axis=-1), names, path=src,
+                      max_abs=MAX_KINECT_RANGE_M, lines=lines_of, origin="the sensor")
+    check_labels(lab_arr, label_names, path=src, lines=lines_of)
+    return tuple(names), xyz, lab_arr
 
 
 def _is_number(s: str) -> bool:
@@ -156,13 +186,15 @@ def load_precog(
     Args:
         path: the .csv file.
         fps: frame rate [frames/s].
-        label_names: default :data:`PRECOG_LABELS`.
+        label_names: the dataset's labels (default :data:`PRECOG_LABELS`); a frame labelled
+            otherwise is an error.
         subject: default ``"precog_s<NN>"`` from the file name (None if it does not match).
         text: the file content, if already in memory.
     """
     if text is None:
         text = read_text(path)
-    names, xyz, labels = parse_precog(text, source=path)
+    names_of = dict(PRECOG_LABELS) if label_names is None else dict(label_names)
+    names, xyz, labels = parse_precog(text, source=path, label_names=names_of)
     valid = np.all(np.isfinite(xyz), axis=-1) & ~np.all(xyz == 0.0, axis=-1)
     with np.errstate(all="ignore"):
         pos = kinect_to_world(xyz)
@@ -179,7 +211,7 @@ def load_precog(
         fps=fps,
         valid=valid,
         labels=labels,
-        label_names=dict(PRECOG_LABELS) if label_names is None else label_names,
+        label_names=names_of,
         subject=subject,
         source=str(path),
         person=None,

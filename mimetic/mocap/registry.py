@@ -5,7 +5,8 @@ Formats (key: loader):
 - ``"bvh"``: :func:`mimetic.mocap.bvh.load_bvh` (``*.bvh`` or text starting ``HIERARCHY``).
 - ``"bandai"``: :func:`mimetic.mocap.bandai.load_bandai_bvh` (a ``*.bvh`` with a sibling
   ``*.json`` holding ``"content"``, as in Bandai-Namco-Research-Motiondataset): BVH plus label.
-- ``"sbu_mat"``: :func:`mimetic.mocap.kinect.load_sbu_mat` (``*.mat``).
+- ``"sbu_mat"``: :func:`mimetic.mocap.kinect.load_sbu_mat` (``*.mat``; ``joint_order=`` ``"sbu"``
+  or ``"openni"``).
 - ``"sbu_text"``: :func:`mimetic.mocap.kinect.load_sbu_text` (lines of 91 comma-separated
   numbers); returns both persons as a list unless ``person=`` is given.
 - ``"precog"``: :func:`mimetic.mocap.precog.load_precog` (a header of ``;``-separated joint
