@@ -28,7 +28,11 @@ mapping on top of its own error paths. It is no new dependency (PyYAML is needed
 the result is plain frozen dataclasses whose attribute reads cost nothing in the controller's
 hot loop. Construction checks cost ~10-100 us per object; configs are built once per run.
 
-The file itself is parsed with ``yaml.safe_load`` semantics (``SafeLoader``).
+The file itself is parsed with ``yaml.safe_load`` semantics by the bounded loader of
+:mod:`mimetic.config_yaml` (at most 1 MiB, aliases expanding to at most 100 000 nodes, no
+recursive alias, no duplicate key, a regular file); :func:`load_yaml` reads schema-free YAML
+through the same loader. :func:`check_option` checks a command-line value against a field, so
+an option and its YAML key have one range and one message.
 """
 
 from __future__ import annotations
@@ -44,15 +48,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
-import yaml
-
+from mimetic.config_yaml import compose_yaml, read_yaml_file, short_repr
 from mimetic.errors import ConfigError
 
 T = TypeVar("T")
 
 #: set while :func:`parse` builds objects from already checked YAML values
 _FROM_YAML: contextvars.ContextVar[bool] = contextvars.ContextVar("_FROM_YAML", default=False)
-_MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
 class JointValues(tuple):
@@ -112,44 +114,6 @@ def field_like(cls: type, name: str, *, default: Any = dataclasses.MISSING) -> A
     return dataclasses.field(default=value, metadata=f.metadata)
 
 
-# -- the YAML node tree: line numbers and duplicate keys ----------------------------------------
-
-def _line_map(node: yaml.Node | None, src: str | None) -> dict[str, int]:
-    """Map key paths (``a.b[2].c``) to 1-based lines; a key given twice is an error."""
-    out: dict[str, int] = {}
-    seen: set[int] = set()  # anchored nodes are walked once (aliases may be cyclic)
-    todo: list[tuple[yaml.Node, str]] = [] if node is None else [(node, "")]
-    while todo:
-        nd, prefix = todo.pop()
-        out.setdefault(prefix, nd.start_mark.line + 1)
-        if id(nd) in seen:
-            continue
-        seen.add(id(nd))
-        children: list[tuple[yaml.Node, str]] = []
-        if isinstance(nd, yaml.MappingNode):
-            first: dict[tuple[str, str], int] = {}
-            for k, v in nd.value:
-                scalar = isinstance(k, yaml.ScalarNode)
-                key = str(k.value) if scalar else "<complex key>"
-                path = f"{prefix}.{key}" if prefix else key
-                line = k.start_mark.line + 1
-                if scalar and k.tag != _MERGE_TAG:
-                    if (k.tag, k.value) in first:
-                        raise ConfigError(
-                            f"duplicate key {key!r} (first at line {first[k.tag, k.value]}): "
-                            "give every key once", path=src, line=line, field=path)
-                    first[k.tag, k.value] = line
-                out[path] = line
-                children.append((v, path))
-        elif isinstance(nd, yaml.SequenceNode):
-            for i, v in enumerate(nd.value):
-                path = f"{prefix}[{i}]"
-                out[path] = v.start_mark.line + 1
-                children.append((v, path))
-        todo.extend(reversed(children))  # depth first, in document order
-    return out
-
-
 class _Ctx:
     """Where errors point: the file and its line map (YAML), or the class (Python)."""
 
@@ -201,7 +165,7 @@ def _is_number(v: Any) -> bool:
 def _to_float(v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> float:
     if not _is_number(v):
         raise ctx.error(key, f"expected a number ({_describe(meta, 'float')}), got "
-                             f"{type(v).__name__} {v!r}")
+                             f"{type(v).__name__} {short_repr(v)}")
     try:
         x = float(v)
     except OverflowError:  # an integer too large for a float
@@ -223,7 +187,8 @@ def _convert(tp: Any, v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> A
         if isinstance(v, tp):  # built in Python: checked by its own construction
             return v
         if ctx.owner:
-            raise ctx.error(key, f"expected a {tp.__name__}, got {type(v).__name__} {v!r}")
+            raise ctx.error(key, f"expected a {tp.__name__}, got {type(v).__name__} "
+                                 f"{short_repr(v)}")
         return _build(tp, v, key, ctx)
     if isinstance(tp, type) and issubclass(tp, JointValues):
         return _joint_values(tp, v, meta, key, ctx)
@@ -232,24 +197,25 @@ def _convert(tp: Any, v: Any, meta: Mapping[str, Any], key: str, ctx: _Ctx) -> A
     if tp is int:
         if not (isinstance(v, numbers.Integral) and not isinstance(v, bool)):
             raise ctx.error(key, f"expected an integer ({_describe(meta, 'int')}), got "
-                                 f"{type(v).__name__} {v!r}")
+                                 f"{type(v).__name__} {short_repr(v)}")
         _check_range(v, meta, key, ctx, "int")
         return int(v)
     if tp is bool:
         if not isinstance(v, bool):
-            raise ctx.error(key, f"expected true/false, got {type(v).__name__} {v!r}")
+            raise ctx.error(key, f"expected true/false, got {type(v).__name__} {short_repr(v)}")
         return v
     if tp is str:
         if not isinstance(v, str):
-            raise ctx.error(key, f"expected a string, got {type(v).__name__} {v!r}")
+            raise ctx.error(key, f"expected a string, got {type(v).__name__} {short_repr(v)}")
         choices = meta.get("choices")
         if choices and v not in choices:
-            raise ctx.error(key, f"unknown value {v!r}: expected one of {', '.join(choices)}")
+            raise ctx.error(key, f"unknown value {short_repr(v)}: expected one of "
+                                 f"{', '.join(choices)}")
         return v
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(v, list | tuple):
-            raise ctx.error(key, f"expected a list, got {type(v).__name__} {v!r}")
+            raise ctx.error(key, f"expected a list, got {type(v).__name__} {short_repr(v)}")
         n = meta.get("length")
         if n is None and args and args[-1] is not Ellipsis:
             n = len(args)
@@ -279,14 +245,14 @@ def _joint_values(tp: type[JointValues], v: Any, meta: Mapping[str, Any], key: s
         return tp(_to_float(x, meta, f"{key}.{n}", ctx) for n, x in zip(names, v, strict=True))
     if not isinstance(v, dict):
         raise ctx.error(key, "expected a mapping {joint_name: value} (optionally with "
-                             f"'default'), got {type(v).__name__} {v!r}")
+                             f"'default'), got {type(v).__name__} {short_repr(v)}")
     default = None
     if "default" in v:
         default = _to_float(v["default"], meta, f"{key}.default", ctx)
     vals: list[float] = []
     for name in v:
         if name != "default" and name not in names:
-            raise ctx.error(f"{key}.{name}", f"unknown joint name {name!r}; valid joint "
+            raise ctx.error(f"{key}.{name}", f"unknown joint name {short_repr(name)}; valid joint "
                                              f"names: {', '.join(names)} (or 'default')")
     for name in names:
         if name in v:
@@ -318,12 +284,12 @@ def _build(cls: type[T], data: Any, prefix: str, ctx: _Ctx) -> T:
     if not isinstance(data, dict):
         raise ctx.error(prefix, f"expected a mapping with keys "
                                 f"{', '.join(f.name for f in dataclasses.fields(cls))}, "
-                                f"got {type(data).__name__} {data!r}")
+                                f"got {type(data).__name__} {short_repr(data)}")
     fields = {f.name: (f, tp) for f, tp in _schema(cls)}
     for k in data:
         if k not in fields:
             path = f"{prefix}.{k}" if prefix else str(k)
-            raise ctx.error(path, f"unknown key {k!r}; valid keys here: "
+            raise ctx.error(path, f"unknown key {short_repr(k)}; valid keys here: "
                                   f"{', '.join(fields)}")
     kwargs: dict[str, Any] = {}
     for name, (f, tp) in fields.items():
@@ -372,37 +338,60 @@ def parse(cls: type[T], text: str, *, path: str | Path | None = None) -> T:
 
     Raises:
         ConfigError: garbled or empty YAML, unknown/duplicate/missing key, wrong type,
-            out-of-range value.
+            out-of-range value, and what :func:`mimetic.config_yaml.compose_yaml` refuses
+            (more than 1 MiB, aliases expanding beyond 100 000 nodes, recursive aliases).
     """
     src = None if path is None else str(path)
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        line = 1 if mark is None else mark.line + 1
-        raise ConfigError(f"invalid YAML: {exc}", path=src, line=line, field="<root>") from None
-    except (ValueError, TypeError, AttributeError, LookupError, ArithmeticError,
-            RecursionError) as exc:  # PyYAML's constructors on odd tagged scalars (``!!int``)
-        raise ConfigError(f"invalid YAML: {exc}", path=src, line=1, field="<root>") from None
-    ctx = _Ctx(src, _line_map(node, src))
+    node, data, lines = compose_yaml(text, src)
     if data is None:
-        what = "is empty" if node is None or node.value == "" else "holds only null"
+        what = "empty file" if src else "empty YAML text"
+        if node is not None and node.value != "":
+            what = f"the {'file' if src else 'YAML text'} holds only null"
         keys = ", ".join(f.name for f in dataclasses.fields(cls))
-        raise ConfigError(f"the {'file' if src else 'YAML text'} {what}: expected a mapping "
-                          f"with keys {keys}", path=src, field="<root>",
-                          line=1 if node is None else node.start_mark.line + 1)
-    return _build(cls, data, "", ctx)
+        raise ConfigError(f"{what}: expected a mapping with keys {keys}", path=src,
+                          field="<root>", line=1 if node is None else node.start_mark.line + 1)
+    return _build(cls, data, "", _Ctx(src, lines))
 
 
 def load(cls: type[T], path: str | Path) -> T:
-    """Read and :func:`parse` a YAML file."""
+    """Read (:func:`mimetic.config_yaml.read_yaml_file`: a regular file of at most 1 MiB) and
+    :func:`parse` a YAML file."""
+    return parse(cls, read_yaml_file(path), path=Path(path))
+
+
+def load_yaml(path: str | Path, *, allow_empty: bool = False) -> Any:
+    """Plain data of a free-form YAML file (no schema: sweeps, label maps), with every check of
+    :func:`load` (size, aliases, duplicate keys; line numbers in the errors).
+
+    Raises:
+        ConfigError: as :func:`load`; an empty file unless ``allow_empty`` (then ``None``).
+    """
     p = Path(path)
+    node, data, _ = compose_yaml(read_yaml_file(p), p)
+    if node is None and not allow_empty:
+        raise ConfigError("empty file: expected YAML content", path=p, line=1, field="<root>")
+    return data
+
+
+def check_option(value: Any, cls: type, name: str, option: str) -> Any:
+    """Check a command-line value against the field ``name`` of config class ``cls`` (same
+    type, range and message as in YAML, so the two cannot drift); returns it as stored.
+
+    Raises:
+        ConfigError: ``"option --duration: value -3.0 out of range: expected float in
+            [0.01, 36000.0] [s]"`` (``field`` is the option).
+    """
+    f, tp = next((f, tp) for f, tp in _schema(cls) if f.name == name)
+    return check_value(value, tp, f.metadata, option)
+
+
+def check_value(value: Any, tp: Any, meta: Mapping[str, Any], option: str) -> Any:
+    """:func:`check_option` for a type and :func:`spec` metadata given directly."""
+    ctx = _Ctx(None, {}, owner=f"option {option}")
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read config file: {exc}", path=p) from None
-    return parse(cls, text, path=p)
+        return _convert(tp, value, meta, option, ctx)
+    except ConfigError as exc:
+        raise ConfigError(exc.detail, field=None) from None
 
 
 def to_dict(obj: Any) -> Any:

@@ -35,14 +35,14 @@ class SymbolTrainingConfig(Config):
         span: recognition window ``W_span`` [s].
     """
 
-    seed: int = field(0, lo=0)
+    seed: int = field(0, lo=0, hi=2**32 - 1)
     n_train: int = field(8, lo=2, hi=200)
     amplitude: tuple[float, float] = field((0.8, 1.2), lo=0.0, hi=2.0, length=2)
     speed: tuple[float, float] = field((0.8, 1.25), lo=0.2, hi=3.0, length=2)
     variation: float = field(1.0, lo=0.0, hi=3.0)
-    n_states: int = field(20, lo=1)
+    n_states: int = field(20, lo=1, hi=500)
     n_dims: int = field(3, lo=1)
-    n_iter: int = field(20, lo=1)
+    n_iter: int = field(20, lo=1, hi=10_000)
     dt: float = field(0.03, gt=0.0, unit="s")
     span: float = field(0.18, gt=0.0, unit="s")
 

@@ -91,7 +91,7 @@ def test_empty_file_says_empty(tmp_path: Path, text: str) -> None:
     p.write_text(text)
     with pytest.raises(ConfigError) as ei:
         load(ScenarioSpec, p)
-    assert "is empty" in str(ei.value) and "missing key" not in str(ei.value)
+    assert "empty file" in str(ei.value) and "missing key" not in str(ei.value)
     assert ei.value.path == str(p) and ei.value.line == 1 and ei.value.field == "<root>"
 
 

@@ -23,8 +23,10 @@ from mimetic_scenarios.demo import DemoConfig, procedural_stream, train_procedur
 
 from mimetic.datasets.beh import read_beh
 from mimetic.datasets.dataset import read_retargeted_npz
-from mimetic.errors import DataFormatError
+from mimetic.datasets.registry import loader_for
+from mimetic.errors import ConfigError, DataFormatError
 from mimetic.evaluation.symbols import DEFAULT_ITER, evaluate_symbols, format_report, parse_perturb
+from mimetic.outputs import atomic_path, atomic_write_text, check_output_folder, mark_folder
 from mimetic.plotting.space import plot_space
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
 from mimetic.symbols.space import ProtoSymbolSpace
@@ -37,13 +39,20 @@ def eval_symbols_main(args: argparse.Namespace) -> int:
 
     ``PATH`` is anything :func:`mimetic_robot.datasets.load_dataset` reads (class folders of
     ``.beh`` / ``.npz``, PRECOG, labelled BVH, SBU pair lists, a folder of retargeted
-    ``.npz``); ``--no-cache``, ``--roles`` and ``--min-frames`` go to the mocap loaders.
+    ``.npz``); ``--no-cache``, ``--roles``, ``--min-frames`` and ``--joint-order`` go to the
+    mocap loaders.
     """
     options: dict[str, Any] = {"cache": not getattr(args, "no_cache", False)}
     if getattr(args, "roles", None) is not None:
         options["roles"] = args.roles
     if getattr(args, "min_frames", None) is not None:
         options["min_frames"] = args.min_frames
+    if getattr(args, "joint_order", None) is not None:
+        kind = loader_for(args.data)
+        if kind != "sbu-pairs":
+            raise ConfigError(f"--joint-order applies to Kinect .mat / text data (SBU pair "
+                              f"lists), not to {kind or 'this'} data", field="--joint-order")
+        options["joint_order"] = args.joint_order
     ds = load_dataset(args.data, **options)
     n_iter = getattr(args, "iter", None)
     result = evaluate_symbols(
@@ -57,10 +66,10 @@ def eval_symbols_main(args: argparse.Namespace) -> int:
     )
     result["data"] = str(args.data)
     print(format_report(result, data=str(args.data)))
-    if args.json_out:
+    if args.json_out:  # checked before the work (mimetic.cli.options); atomic
         out = Path(args.json_out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(result, indent=2) + "\n")
+        atomic_write_text(out, json.dumps({**result, "status": "ok"}, indent=2) + "\n")
         print(f"wrote {out}")
     return 0
 
@@ -78,8 +87,17 @@ def _read_stream(path: str | Path) -> np.ndarray:
                           path=p)
 
 def plot_space_main(args: argparse.Namespace) -> int:
-    """``mimetic plot space [--space S.npz | --data DIR] [--stream FILE] [--out PNG]``."""
+    """``mimetic plot space [--space S.npz | --data DIR] [--stream FILE] [--out PNG]``.
 
+    Without ``--out`` the PNG goes to the run folder ``runs/space-<seed>/`` (marked by
+    :func:`mimetic.outputs.mark_folder`, so a rerun replaces it), never the current folder."""
+    if args.out is None:
+        folder = Path("runs") / f"space-{args.seed}"
+        check_output_folder(folder, files=["space.png"],
+                            inputs=[x for x in (args.space, args.stream) if x],
+                            force=bool(getattr(args, "force", False)))
+        mark_folder(folder, "mimetic plot space", ["space.png"])
+        args.out = str(folder / "space.png")
     rng = np.random.default_rng(args.seed)
     stream = None
     source = ""
@@ -115,7 +133,10 @@ def plot_space_main(args: argparse.Namespace) -> int:
                                   f"{space.bank.dim}", field="--stream")
         trace = StepwiseRecogniser(space).run(stream)
         comp = SparsenessCompensation.from_trace(space, trace)
-    out = plot_space(space, args.out, trace=trace, compensation=comp,
-                     title=f"proto-symbol space ({source})")
+    out = Path(args.out)  # checked before the work (mimetic.cli.options); written atomically
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out) as tmp:
+        plot_space(space, tmp, trace=trace, compensation=comp,
+                   title=f"proto-symbol space ({source})")
     print(f"wrote {out}")
     return 0

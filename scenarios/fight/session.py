@@ -36,16 +36,62 @@ from mimetic_scenarios.fight.video import FightVideoRecorder
 from mimetic.config import load, to_dict
 from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
-from mimetic.outputs import write_json
+from mimetic.outputs import (
+    OutputError,
+    check_output_folder,
+    mark_folder,
+    record_status,
+    same_file,
+    staged_files,
+    write_json,
+)
 
 __all__ = ["progress_bar", "train_main", "run_fight_folder", "demo_main", "STABILITY_KEYS",
-           "FIGHT_KEYS"]
+           "FIGHT_KEYS", "FIGHT_FILES", "DEMO_FILES", "close_video", "check_model_folder"]
 
 STABILITY_KEYS = ("fell", "self_contacts", "joint_limit_violations", "nan_count",
                   "qp_failures", "qp_failures_unrecovered", "min_com_margin_m",
                   "max_tilt_deg", "rtf")
 FIGHT_KEYS = ("attacks", "right_reply_rate", "counter_rate", "reaction_latency_s",
               "hits_taken", "counters_landed", "decisions_late")
+#: files :func:`run_fight_folder` writes into its folder; ``mimetic demo`` adds DEMO_FILES
+FIGHT_FILES = ("metrics.json", "traces.png", "fight_timeline.png", "person_space.png",
+               "robot_space.png", "meta_space.png", "fight.json")
+DEMO_FILES = ("config.json", "fight.mp4")
+#: files of ``mimetic demo --symbols`` (:func:`mimetic_scenarios.demo.run_demo`)
+SYMBOL_DEMO_FILES = ("metrics.json", "space.png", "timeline.png", "space.npz")
+
+
+def close_video(video: Any, *, keep: bool) -> None:
+    """Close a video recorder (:class:`mimetic_control.render.VideoRecorder` or a subclass);
+    unless ``keep`` (the run failed or was interrupted) the partial video is dropped and the
+    file that was there before survives."""
+    if video is None:
+        return
+    if not keep:
+        video.frames = 0  # close() then removes its hidden temporary file
+    video.close()
+
+
+def check_model_folder(out: str | Path, config: str | Path | None, overwrite: bool) -> Path:
+    """Refuse, before any training, a ``mimetic train --out`` that :meth:`InteractionModel.save`
+    would refuse after it, or that would delete the training YAML (inside the folder).
+
+    Raises:
+        OutputError: naming ``--out`` and what to do.
+    """
+    p = Path(out)
+    if config is not None and (same_file(p, config) or Path(config).resolve().is_relative_to(
+            p.resolve())):
+        raise OutputError("--out", p, f"holds the training config {config} (an input, which "
+                                      "replacing the folder would delete): choose another folder")
+    if p.is_symlink():
+        raise OutputError("--out", p, "is a symbolic link: refusing to replace it")
+    if p.exists() and not (overwrite and (p / "model.json").is_file()):
+        raise OutputError("--out", p, "exists; refusing to replace it (choose a new folder, or "
+                                      "pass --overwrite for a model folder)")
+    check_output_folder(p.parent if str(p.parent) else Path("."), force=True)
+    return p
 
 
 def progress_bar(stage: str, frac: float, *, width: int = 30) -> None:
@@ -60,6 +106,7 @@ def progress_bar(stage: str, frac: float, *, width: int = 30) -> None:
 def train_main(args: argparse.Namespace) -> int:
     """``mimetic train [CONFIG.yaml] --out MODEL [--overwrite]``."""
     cfg = load(FightTrainingConfig, args.config) if args.config else FightTrainingConfig()
+    check_model_folder(args.out, args.config, bool(args.overwrite))
     t0 = time.perf_counter()
     model = train_fight_model(cfg, progress=progress_bar)
     out = model.save(args.out, overwrite=bool(args.overwrite))
@@ -85,7 +132,10 @@ def _status(holder: dict[str, Any], model: InteractionModel) -> str:
 def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: ControllerConfig,
                      out: Path, *, model: InteractionModel | None = None,
                      video: str | None = None, source: str | None = None) -> FightRun:
-    """One fight written into the folder ``out`` (module doc); returns the run."""
+    """One fight written into the folder ``out`` (module doc); returns the run.
+
+    The folder's files are written atomically once the fight is over, ``metrics.json`` last
+    (with ``"status": "ok"``); the caller checks the folder before (:mod:`mimetic.outputs`)."""
     out.mkdir(parents=True, exist_ok=True)
     model = fight_model(spec, progress=progress_bar) if model is None else model
     holder: dict[str, Any] = {}
@@ -93,25 +143,28 @@ def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: Controlle
     if video:
         rec = FightVideoRecorder(video, lambda: holder["points"][-1],
                                  status=lambda: _status(holder, model))
+    ok = False
     try:
         run = run_fight(spec, seed, duration, cfg, model=model, frame_callback=rec,
                         source=source,
                         on_start=lambda ref, pts: holder.update(ref=ref, points=pts),
                         progress=lambda f: progress_bar(f"fight ({duration:.0f} s)", f))
+        ok = True
     finally:
-        if rec is not None:
-            rec.close()
+        close_video(rec, keep=ok)
     progress_bar(f"fight ({duration:.0f} s)", 1.0)
     m = run.metrics
-    write_json(out / "metrics.json", m)
-    run.result.recorder.plot(out / "traces.png")
+    m["status"] = "ok"
     log = run.reference.log.arrays()
-    plot_fight_timeline(log, m["per_attack"], model, run.reference.player.history,
-                        out / "fight_timeline.png", hits=run.hits,
-                        t_end=float(m["sim_time_s"]), title=f"virtual fight, seed {seed}")
-    plot_fight_spaces(model, log, out)
-    arrays = {k: np.asarray(v).tolist() for k, v in log.items() if k != "person_q"}
-    (out / "fight.json").write_text(json.dumps({"decisions": arrays}) + "\n")
+    with staged_files(out) as stage:
+        run.result.recorder.plot(stage / "traces.png")
+        plot_fight_timeline(log, m["per_attack"], model, run.reference.player.history,
+                            stage / "fight_timeline.png", hits=run.hits,
+                            t_end=float(m["sim_time_s"]), title=f"virtual fight, seed {seed}")
+        plot_fight_spaces(model, log, stage)
+        arrays = {k: np.asarray(v).tolist() for k, v in log.items() if k != "person_q"}
+        (stage / "fight.json").write_text(json.dumps({"decisions": arrays}) + "\n")
+    write_json(out / "metrics.json", m)
     return run
 
 
@@ -139,11 +192,26 @@ def demo_main(args: argparse.Namespace) -> int:
     """``mimetic demo [--out DIR] [--seed N] [--no-video] [--duration S]``: the virtual fight
     on the embedded procedural default (module doc); ``--symbols``: the symbol-level demo
     (:func:`mimetic_scenarios.demo.main`)."""
-    if getattr(args, "symbols", False):
-        return symbol_demo(args)
-    if not getattr(args, "no_video", False) and "MUJOCO_GL" not in os.environ:
+    symbols = bool(getattr(args, "symbols", False))
+    if not symbols and not getattr(args, "no_video", False) and "MUJOCO_GL" not in os.environ:
         os.environ["MUJOCO_GL"] = "egl"
     out = Path(args.out)
+    files = SYMBOL_DEMO_FILES if symbols else FIGHT_FILES + DEMO_FILES
+    check_output_folder(out, files=files, force=bool(getattr(args, "force", False)))
+    mark_folder(out, "mimetic demo", files)
+    info = {"command": "mimetic demo" + (" --symbols" if symbols else ""),
+            "seed": int(args.seed), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    write_json(out / "metrics.json", {**info, "status": "running"})
+    with record_status([out / "metrics.json"], info):
+        if not symbols:
+            return _demo(args, out)
+        code = symbol_demo(args)
+        m = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+        write_json(out / "metrics.json", {**m, "status": "ok"})
+        return code
+
+
+def _demo(args: argparse.Namespace, out: Path) -> int:
     t0 = time.perf_counter()
     spec = FightSpec(training=FightTrainingConfig(seed=int(args.seed)))
     print("mimetic demo: training the robot's, the person's and the meta proto-symbol spaces "
