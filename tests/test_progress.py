@@ -7,6 +7,7 @@ import os
 
 import pytest
 
+from mimetic.cli import build_parser, main
 from mimetic.progress import QUIET_ENV, is_quiet, progress, set_quiet
 
 
@@ -44,3 +45,13 @@ def test_no_bar_in_a_pipe(monkeypatch: pytest.MonkeyPatch) -> None:
     for _ in progress(range(5), desc="folds-demo", file=buf):
         pass
     assert buf.getvalue() == ""
+
+
+def test_cli_quiet_flag_sets_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``mimetic -q`` silences the bars of the command and of its child processes."""
+    monkeypatch.delenv(QUIET_ENV, raising=False)
+    assert build_parser().parse_args(["-q", "check"]).quiet
+    # a command that fails fast on its input still goes through the flag handling first
+    assert main(["-q", "run", "no-such-scenario-xyz"]) == 2
+    assert is_quiet()
+    set_quiet(False)

@@ -21,6 +21,7 @@ from mimetic.cli.options import check_numbers as _check_numbers
 from mimetic.cli.options import check_outputs as _check_outputs
 from mimetic.errors import MimeticError
 from mimetic.outputs import record_status
+from mimetic.progress import set_quiet
 
 
 class _Parser(argparse.ArgumentParser):
@@ -57,6 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
         "whole-body control, MuJoCo closed loop).",
     )
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress bars (also: MIMETIC_QUIET=1)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     # -- demo ---------------------------------------------------------------------------
@@ -286,6 +289,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             level=logging.WARNING - 10 * min(args.verbose, 2),
             format="%(levelname)s %(name)s: %(message)s",
         )
+        if args.quiet:
+            set_quiet()
         # MuJoCo picks its OpenGL platform when it is first imported: an offscreen video needs
         # MUJOCO_GL before the command's module (or a range check's) imports MuJoCo
         video = (args.command == "demo" and not getattr(args, "no_video", True)
