@@ -18,7 +18,7 @@ import dataclasses
 import hashlib
 import json
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sized
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -31,6 +31,7 @@ from mimetic_robot.retarget_io import load_retargeted, save_retargeted
 from mimetic.datasets.quirks import Quirk
 from mimetic.errors import ConfigError, DataFormatError, ModelFileError
 from mimetic.paths import PROJECT_ROOT
+from mimetic.progress import progress
 
 if TYPE_CHECKING:  # pragma: no cover
     from mimetic_robot.retarget_result import RetargetResult
@@ -199,7 +200,9 @@ def retarget_motions(
     quirks: list[Quirk] = []
     rt: list[Retargeter | None] = [retargeter]
 
-    for motion, src, variant in motions:
+    total = len(motions) if isinstance(motions, Sized) else None
+    for motion, src, variant in progress(motions, desc="retargeting", total=total,
+                                         unit="motion"):
         valid = np.asarray(motion.valid)
         if not valid.any():
             quirks.append(Quirk("no_skeleton", f"no joint measured in any of the "
