@@ -194,3 +194,46 @@ def test_serve_loop_interrupted_sends_bye(tmp_path: Path) -> None:
     # looping: frame_index cycles 0..9 while seq keeps increasing
     assert [f.frame_index for f in frames[:25]] == [k % 10 for k in range(25)]
     assert stats["lost"] == 0 and stats["frames_accepted"] == len(frames)
+
+
+def test_signed_serve_to_keyed_receive(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    for var in ("MIMETIC_STREAM_KEY", "MIMETIC_STREAM_KEY_FILE"):
+        monkeypatch.delenv(var, raising=False)
+    key = tmp_path / "stream.key"
+    assert main(["stream", "keygen", "--out", str(key)]) == 0
+    assert f"wrote a new 256-bit stream key to {key}" in capsys.readouterr().out
+    assert main(["stream", "keygen", "--out", str(key)]) == 2  # never over an existing file
+    err = capsys.readouterr().err.strip()
+    assert err == (f"mimetic: error: {key}: exists: a key file is never overwritten (remove "
+                   "it first)")
+    clip = tmp_path / "clip.npz"
+    save_skeleton_npz(clip, _motion(40, fps=200.0))
+    env = {k: v for k, v in _env().items() if not k.startswith("MIMETIC_STREAM_KEY")}
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mimetic.cli", "stream", "receive", "--port", str(port),
+         "--seconds", "30", "--until-bye", "--key-file", str(key)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )
+    try:
+        first = proc.stdout.readline()
+        assert first.strip().endswith("signed packets only"), proc.stderr.read()
+        # an unsigned sender first: dropped, its BYE too (so the receiver keeps listening)
+        assert main(["stream", "serve", str(clip), "--port", str(port)]) == 0
+        plain = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["summary"]
+        assert main(["stream", "serve", str(clip), "--port", str(port),
+                     "--key-file", str(key)]) == 0
+        out = capsys.readouterr().out
+        assert "bytes a frame, signed (HMAC-SHA256)" in out
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    lines = out.strip().splitlines()
+    result = json.loads(lines[-1])
+    assert result["frames_accepted"] == 40 and result["bye_received"] == 1
+    assert result["rejected"] == {"unsigned": plain["packets_sent"]}
+    assert f"unsigned={plain['packets_sent']}  bad_sig=0  replayed=0" in lines[-2]

@@ -44,7 +44,7 @@ def _recrc(body: bytes) -> bytes:
 def test_header_layout_is_documented_size() -> None:
     assert P.HEADER_SIZE == 40 and P.MIN_PACKET_SIZE == 44
     pkt = _frame()
-    assert pkt[:4] == b"MMSK" and pkt[4] == P.PROTOCOL_VERSION and pkt[5] == P.PacketType.FRAME
+    assert pkt[:4] == b"MMSK" and pkt[4] == P.UNSIGNED_VERSION and pkt[5] == P.PacketType.FRAME
     assert len(pkt) == P.frame_packet_size(len(NAMES))
     assert struct.unpack_from("<I", pkt, 8)[0] == 0xDEADBEEF  # session at offset 8
     assert struct.unpack_from("<I", pkt, 12)[0] == 7  # seq at offset 12
@@ -118,7 +118,7 @@ def test_max_packet_size_enforced() -> None:
         (lambda: _frame()[:-1], P.RejectReason.TRUNCATED),
         (lambda: _frame() + b"\0", P.RejectReason.LENGTH_MISMATCH),
         (lambda: b"XXXX" + _frame()[4:], P.RejectReason.BAD_MAGIC),
-        (lambda: _recrc(_frame()[:4] + b"\x02" + _frame()[5:]), P.RejectReason.BAD_VERSION),
+        (lambda: _recrc(_frame()[:4] + b"\x03" + _frame()[5:]), P.RejectReason.BAD_VERSION),
         (lambda: _frame()[:-4] + b"\0\0\0\0", P.RejectReason.BAD_CRC),
         (lambda: _recrc(_frame()[:5] + b"\x09" + _frame()[6:]), P.RejectReason.BAD_TYPE),
         (lambda: _recrc(_frame()[:6] + b"\x80" + _frame()[7:]), P.RejectReason.BAD_FLAGS),
@@ -248,7 +248,7 @@ def test_sequence_tracker_window_is_bounded() -> None:
     t = SequenceTracker(window=16)
     for s in range(100):
         t.classify(s)
-    assert t.classify(10) == ("stale", 10)  # too old to tell: stale, not unique
+    assert t.classify(10) == ("expired", 10)  # too old to tell: expired, not unique
     assert t.classify(90)[0] == "duplicate"
     assert t.lost == 0 and len(t._seen) == 16
 

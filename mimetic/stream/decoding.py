@@ -1,9 +1,12 @@
 """Decoding and validation of ``MMSK`` datagrams (format in :mod:`mimetic.stream.packets`).
 
-Decoding (:func:`decode`) checks, in this order: size bounds, magic, version, payload length
-against the datagram size, CRC, type, reserved flag bits, then the fields (finite times,
+Decoding (:func:`decode`) checks, in this order: size bounds, magic, version (1 unsigned or
+2 signed), payload length against the datagram size, CRC, the signature (with a key: a
+version-1 packet is ``unsigned``, a tag that does not verify ``bad_signature``; without a key
+a version-2 packet is ``no_key``), type, reserved flag bits, then the fields (finite times,
 n_joints against the payload size, padding bits, finite coordinates, UTF-8 names whose CRC-32
-equals ``joint_set``). Any failure raises :class:`PacketError` whose ``reason`` is one of
+equals ``joint_set``). So nothing of a packet that fails authentication is interpreted beyond
+its length. Any failure raises :class:`PacketError` whose ``reason`` is one of
 :class:`RejectReason`; no other exception escapes :func:`decode` for any input bytes.
 """
 
@@ -14,6 +17,7 @@ import zlib
 
 import numpy as np
 
+from mimetic.stream.auth import verify
 from mimetic.stream.packets import (
     BYE_FIXED,
     CRC,
@@ -24,9 +28,11 @@ from mimetic.stream.packets import (
     MAGIC,
     MAX_PACKET_SIZE,
     MIN_PACKET_SIZE,
-    PROTOCOL_VERSION,
     RESERVED_FLAGS,
+    SIGNED_VERSION,
+    TAG_SIZE,
     U32_MASK,
+    UNSIGNED_VERSION,
     Bye,
     Frame,
     Header,
@@ -39,8 +45,8 @@ from mimetic.stream.packets import (
 )
 
 
-def decode(data: bytes | bytearray | memoryview) -> Packet:
-    """Decode one datagram.
+def decode(data: bytes | bytearray | memoryview, key: bytes | None = None) -> Packet:
+    """Decode one datagram; with ``key``, only a signed packet whose tag verifies.
 
     Returns:
         a :class:`Hello`, :class:`Frame` or :class:`Bye`.
@@ -63,13 +69,16 @@ def decode(data: bytes | bytearray | memoryview) -> Packet:
      n_joints, payload_len) = HEADER.unpack_from(buf, 0)
     if magic != MAGIC:
         raise PacketError(RejectReason.BAD_MAGIC, f"magic {magic!r} != {MAGIC!r}", field="magic")
-    if version != PROTOCOL_VERSION:
+    if version not in (UNSIGNED_VERSION, SIGNED_VERSION):
         raise PacketError(
             RejectReason.BAD_VERSION,
-            f"version {version} not supported (expected {PROTOCOL_VERSION})",
+            f"version {version} not supported (expected {UNSIGNED_VERSION} or "
+            f"{SIGNED_VERSION})",
             field="version",
         )
-    expected_size = HEADER_SIZE + payload_len + CRC.size
+    signed = version == SIGNED_VERSION
+    tag_size = TAG_SIZE if signed else 0
+    expected_size = HEADER_SIZE + payload_len + CRC.size + tag_size
     if expected_size != size:
         # checked before the CRC so that a truncated packet gets its own reason
         raise PacketError(
@@ -77,9 +86,19 @@ def decode(data: bytes | bytearray | memoryview) -> Packet:
             f"payload_len {payload_len} needs {expected_size} bytes, datagram has {size}",
             field="payload_len",
         )
-    (crc,) = CRC.unpack_from(buf, size - CRC.size)
-    if zlib.crc32(buf[: size - CRC.size]) & U32_MASK != crc:
+    end = size - tag_size  # bytes covered by the tag: header, payload, CRC
+    (crc,) = CRC.unpack_from(buf, end - CRC.size)
+    if zlib.crc32(buf[: end - CRC.size]) & U32_MASK != crc:
         raise PacketError(RejectReason.BAD_CRC, "CRC-32 mismatch", field="crc32")
+    if key is not None and not signed:
+        raise PacketError(RejectReason.UNSIGNED, "unsigned packet, but a key is set",
+                          field="version")
+    if key is None and signed:
+        raise PacketError(RejectReason.NO_KEY, "signed packet, but no key is set to verify it",
+                          field="tag")
+    if key is not None and not verify(buf[:end], buf[end:], key):
+        raise PacketError(RejectReason.BAD_SIGNATURE, "HMAC-SHA256 tag does not verify "
+                          "(another key, or altered)", field="tag")
     try:
         kind = PacketType(ptype)
     except ValueError:
@@ -185,9 +204,10 @@ def _decode_bye(header: Header, payload: bytes) -> Bye:
     return Bye(header, reason)
 
 
-def try_decode(data: bytes | bytearray | memoryview) -> tuple[Packet | None, RejectReason | None]:
+def try_decode(data: bytes | bytearray | memoryview, key: bytes | None = None
+               ) -> tuple[Packet | None, RejectReason | None]:
     """Like :func:`decode` but returns ``(packet, None)`` or ``(None, reason)``."""
     try:
-        return decode(data), None
+        return decode(data, key), None
     except PacketError as exc:
         return None, exc.reason

@@ -4,7 +4,8 @@ The format is defined in :mod:`mimetic.stream.packets`. Every encoder checks its
 ranges, finite times, reserved flag bits, the packet size against
 :data:`~mimetic.stream.packets.MAX_PACKET_SIZE`) and raises
 :class:`~mimetic.errors.DataFormatError` rather than put a packet on the wire that a receiver
-would reject.
+would reject. With a ``key`` (bytes, :mod:`mimetic.stream.auth`) an encoder writes a signed
+(version 2) packet: the version-1 bytes with version 2 and the HMAC-SHA256 tag appended.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from mimetic.errors import DataFormatError
+from mimetic.stream.auth import sign
 from mimetic.stream.packets import (
     BYE_FIXED,
     CRC,
@@ -25,9 +27,11 @@ from mimetic.stream.packets import (
     MAGIC,
     MAX_PACKET_SIZE,
     MIN_PACKET_SIZE,
-    PROTOCOL_VERSION,
     RESERVED_FLAGS,
+    SIGNED_VERSION,
+    TAG_SIZE,
     U32_MASK,
+    UNSIGNED_VERSION,
     ByeReason,
     PacketType,
     joint_set_id,
@@ -53,6 +57,7 @@ def _pack(
     send_time: float,
     joint_set: int,
     n_joints: int,
+    key: bytes | None = None,
 ) -> bytes:
     if flags & RESERVED_FLAGS or not 0 <= flags <= 0xFF:
         raise DataFormatError(f"reserved flag bits set: {flags:#x}", field="flags")
@@ -65,19 +70,22 @@ def _pack(
         raise DataFormatError(f"n_joints must be 1..65535, got {n_joints}", field="n_joints")
     if not (math.isfinite(source_time) and math.isfinite(send_time)):
         raise DataFormatError("times must be finite", field="source_time")
-    total = MIN_PACKET_SIZE + len(payload)
+    signed = key is not None
+    total = MIN_PACKET_SIZE + len(payload) + (TAG_SIZE if signed else 0)
     if total > MAX_PACKET_SIZE:
         raise DataFormatError(
             f"packet of {total} bytes exceeds MAX_PACKET_SIZE={MAX_PACKET_SIZE} "
-            f"({n_joints} joints; at most {max_frame_joints()} joints fit in a FRAME)",
+            f"({n_joints} joints; at most {max_frame_joints(signed=signed)} joints fit in a "
+            f"{'signed ' if signed else ''}FRAME)",
             field="payload",
         )
     head = HEADER.pack(
-        MAGIC, PROTOCOL_VERSION, int(ptype), flags, person, session, seq,
-        float(source_time), float(send_time), joint_set, n_joints, len(payload),
+        MAGIC, SIGNED_VERSION if signed else UNSIGNED_VERSION, int(ptype), flags, person,
+        session, seq, float(source_time), float(send_time), joint_set, n_joints, len(payload),
     )
     body = head + payload
-    return body + CRC.pack(zlib.crc32(body) & U32_MASK)
+    body += CRC.pack(zlib.crc32(body) & U32_MASK)
+    return body + sign(body, key) if key is not None else body
 
 
 def encode_hello(
@@ -93,6 +101,7 @@ def encode_hello(
     source_time: float,
     send_time: float,
     flags: int = 0,
+    key: bytes | None = None,
 ) -> bytes:
     """Encode a HELLO (schema) packet.
 
@@ -102,6 +111,7 @@ def encode_hello(
         n_frames: frames in the recording (0 = unknown); n_persons: persons streamed.
         seq: sequence number of the next FRAME to be sent.
         source_time: sender monotonic time since stream start [s]; send_time: time.time() [s].
+        key: sign the packet with this key (version 2); None = unsigned (version 1).
 
     Raises:
         DataFormatError: a field is out of range or the packet would be too large.
@@ -129,7 +139,7 @@ def encode_hello(
     return _pack(
         PacketType.HELLO, b"".join(parts), flags=flags, person=person, session=session,
         seq=seq, source_time=source_time, send_time=send_time,
-        joint_set=joint_set_id(names), n_joints=len(names),
+        joint_set=joint_set_id(names), n_joints=len(names), key=key,
     )
 
 
@@ -166,6 +176,7 @@ def encode_frame(
     frame_index: int = 0,
     person: int = 0,
     flags: int = 0,
+    key: bytes | None = None,
 ) -> bytes:
     """Encode a FRAME packet.
 
@@ -176,6 +187,7 @@ def encode_frame(
         joint_set: :func:`joint_set_id` of the joint names.
         seq: frame sequence number (u32). frame_index: index in the recording.
         source_time: sender monotonic time since stream start [s]; send_time: time.time() [s].
+        key: sign the packet with this key (version 2); None = unsigned (version 1).
 
     Raises:
         DataFormatError: bad shapes or fields, or more joints than fit in a packet.
@@ -191,7 +203,7 @@ def encode_frame(
     payload = FRAME_FIXED.pack(frame_index) + bits.tobytes() + pos32.tobytes()
     return _pack(
         PacketType.FRAME, payload, flags=flags, person=person, session=session, seq=seq,
-        source_time=source_time, send_time=send_time, joint_set=joint_set, n_joints=n,
+        source_time=source_time, send_time=send_time, joint_set=joint_set, n_joints=n, key=key,
     )
 
 
@@ -207,6 +219,7 @@ def encode_frame_raw(
     frame_index: int,
     person: int = 0,
     flags: int = 0,
+    key: bytes | None = None,
 ) -> bytes:
     """Fast path of :func:`encode_frame` for pre-packed ``valid bits + float32 coords``.
 
@@ -216,7 +229,7 @@ def encode_frame_raw(
     return _pack(
         PacketType.FRAME, FRAME_FIXED.pack(frame_index) + payload_body, flags=flags,
         person=person, session=session, seq=seq, source_time=source_time,
-        send_time=send_time, joint_set=joint_set, n_joints=n_joints,
+        send_time=send_time, joint_set=joint_set, n_joints=n_joints, key=key,
     )
 
 
@@ -231,10 +244,11 @@ def encode_bye(
     reason: ByeReason = ByeReason.END,
     person: int = 0,
     flags: int = 0,
+    key: bytes | None = None,
 ) -> bytes:
     """Encode a BYE packet; ``seq`` = one past the last FRAME sequence number sent."""
     return _pack(
         PacketType.BYE, BYE_FIXED.pack(int(reason)), flags=flags, person=person,
         session=session, seq=seq, source_time=source_time, send_time=send_time,
-        joint_set=joint_set, n_joints=n_joints,
+        joint_set=joint_set, n_joints=n_joints, key=key,
     )

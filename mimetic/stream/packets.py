@@ -1,14 +1,17 @@
-"""Wire format of the live skeleton stream (``MMSK`` version 1).
+"""Wire format of the live skeleton stream (``MMSK`` versions 1 and 2).
 
 One UDP datagram carries exactly one packet; one FRAME packet carries one skeleton frame of
 one person. All integers and floats are **little-endian**; coordinates are metres in the
 sender's world frame (right-handed, z up), times are seconds.
 
+Version 1 is the unsigned packet; version 2 is the same packet followed by an HMAC-SHA256
+tag (a *signed* packet, sent by a sender that has the shared key). Nothing else differs.
+
 Packet layout (``struct`` format ``<4sBBBBIIddIHH`` for the 40-byte header)::
 
     offset size type     field
     0      4    bytes    magic        b"MMSK"
-    4      1    u8       version      1 (PROTOCOL_VERSION)
+    4      1    u8       version      1 unsigned, 2 signed (PROTOCOL_VERSION = 2)
     5      1    u8       type         1 HELLO, 2 FRAME, 3 BYE
     6      1    u8       flags        bit0 LOOPING (sender replays forever),
                                       bit1 LOOP_START (FRAME: first frame of pass >= 2);
@@ -20,12 +23,14 @@ Packet layout (``struct`` format ``<4sBBBBIIddIHH`` for the 40-byte header)::
                                       HELLO and BYE: the seq of the next FRAME to be sent
                                       (BYE: one past the last FRAME sent)
     16     8    f64      source_time  sender monotonic clock [s] since the stream started
-    24     8    f64      send_time    sender wall clock time.time() [s] at encoding (latency)
+    24     8    f64      send_time    sender wall clock time.time() [s] at encoding (latency;
+                                      for signed packets also their freshness, see below)
     32     4    u32      joint_set    CRC-32 of "\\n".join(joint_names) in UTF-8
     36     2    u16      n_joints     J (>= 1)
     38     2    u16      payload_len  L, bytes of payload that follow
     40     L    bytes    payload      depends on type, below
     40+L   4    u32      crc32        zlib.crc32 of bytes [0, 40+L)
+    44+L   32   bytes    tag          version 2 only: HMAC-SHA256(key, bytes [0, 44+L))
 
 FRAME payload (L = 4 + ceil(J/8) + 12 J)::
 
@@ -50,7 +55,18 @@ A sender sends HELLO for every person first and then every ``hello_interval`` se
 a receiver that starts late, or lost the first HELLO, learns the joint names), then one
 FRAME per person per tick, and one BYE per person when it stops. A datagram is never longer
 than :data:`MAX_PACKET_SIZE` (1472 bytes = an Ethernet MTU minus IPv4 and UDP headers, so a
-packet is never fragmented), which bounds J at 117 joints per frame.
+packet is never fragmented), which bounds J at 117 joints per frame (114 signed).
+
+**Signing** (:mod:`mimetic.stream.auth`). The key is a shared secret of at least 16 bytes,
+read from a file or an environment variable (never the command line). A receiver *with* a
+key accepts only version-2 packets whose tag verifies (constant-time compare), and rejects
+replays: a FRAME whose sequence number it has already seen or that is older than its
+tracking window, a packet of an older session (one it retired, or whose ``send_time`` is
+not later than the newest packet of the current session), and a packet whose ``send_time``
+is further than ``max_age_s`` from its own clock (an old capture replayed to a receiver that
+just started; the two machines' clocks must agree within ``max_age_s``). A receiver
+*without* a key accepts version 1 and rejects version 2 (``no_key``: it could not verify it),
+so unsigned loopback streaming works unchanged when neither end has a key.
 
 Encoding is in :mod:`mimetic.stream.encoding`, decoding and validation in
 :mod:`mimetic.stream.decoding`; :mod:`mimetic.stream.protocol` gathers the API in one namespace.
@@ -69,7 +85,12 @@ import numpy as np
 from mimetic.errors import DataFormatError
 
 MAGIC = b"MMSK"
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
+"""Newest version: 2 = signed (tag after the CRC); 1 = unsigned (still sent and accepted)."""
+UNSIGNED_VERSION = 1
+SIGNED_VERSION = 2
+TAG_SIZE = 32
+"""Bytes of the HMAC-SHA256 tag that ends a signed (version 2) packet."""
 MAX_PACKET_SIZE = 1472
 """Largest datagram [bytes] a sender emits and a decoder accepts."""
 
@@ -126,6 +147,17 @@ class RejectReason(str, enum.Enum):
     SCHEMA_MISMATCH = "schema_mismatch"
     UNEXPECTED_JOINT_SET = "unexpected_joint_set"
     INTERNAL_ERROR = "internal_error"
+    # authentication (a receiver with a key; mimetic.stream.auth)
+    UNSIGNED = "unsigned"
+    BAD_SIGNATURE = "bad_signature"
+    NO_KEY = "no_key"
+    REPLAYED = "replayed"
+    CLOCK_SKEW = "clock_skew"
+
+
+AUTH_REASONS = (RejectReason.UNSIGNED, RejectReason.BAD_SIGNATURE, RejectReason.NO_KEY,
+                RejectReason.REPLAYED, RejectReason.CLOCK_SKEW)
+"""The reject reasons of packets dropped for authentication or as replays."""
 
 
 class PacketError(DataFormatError):
@@ -195,15 +227,16 @@ def joint_set_id(joint_names: Sequence[str]) -> int:
     return zlib.crc32("\n".join(joint_names).encode("utf-8")) & U32_MASK
 
 
-def frame_packet_size(n_joints: int) -> int:
-    """Size [bytes] of a FRAME packet with ``n_joints`` joints."""
-    return MIN_PACKET_SIZE + FRAME_FIXED.size + (n_joints + 7) // 8 + 12 * n_joints
+def frame_packet_size(n_joints: int, *, signed: bool = False) -> int:
+    """Size [bytes] of a FRAME packet with ``n_joints`` joints (``signed``: version 2)."""
+    return (MIN_PACKET_SIZE + FRAME_FIXED.size + (n_joints + 7) // 8 + 12 * n_joints
+            + (TAG_SIZE if signed else 0))
 
 
-def max_frame_joints() -> int:
+def max_frame_joints(*, signed: bool = False) -> int:
     """Largest joint count whose FRAME packet fits in :data:`MAX_PACKET_SIZE`."""
     j = 1
-    while frame_packet_size(j + 1) <= MAX_PACKET_SIZE:
+    while frame_packet_size(j + 1, signed=signed) <= MAX_PACKET_SIZE:
         j += 1
     return j
 

@@ -19,6 +19,13 @@ random ``session`` id):
 - A packet with a new session id **restarts** tracking (counted in ``restarts``; the first
   session is not a restart). The previous session's loss count is kept in the totals.
 
+- With a ``key`` (:mod:`mimetic.stream.auth`) only signed packets whose tag verifies count;
+  the others are rejected as ``unsigned`` / ``bad_signature``. A FRAME whose sequence number
+  was already seen, or that is older than the tracking window, is then a replay (rejected
+  ``replayed``, not a duplicate), and so is a packet of an older session; a packet whose
+  ``send_time`` is more than ``max_age_s`` from this machine's clock is ``clock_skew``
+  (:class:`~mimetic.stream.auth.ReplayGuard`). Without a key a signed packet is ``no_key``.
+
 Invariants: ``frames_received == frames_accepted + duplicates + reordered_stale`` and
 ``packets_received == frames_received + hello_received + bye_received + rejected_total``.
 """
@@ -35,8 +42,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from mimetic.errors import ConfigError
+from mimetic.stream.auth import DEFAULT_MAX_AGE_S, ReplayGuard, check_peer
 from mimetic.stream.decoding import decode
 from mimetic.stream.packets import (
+    AUTH_REASONS,
     Bye,
     Frame,
     Hello,
@@ -68,7 +77,10 @@ class StreamReceiver:
 
     Args:
         port: UDP port to bind on ``host`` (0 = any free port; see :attr:`port`).
-        host: address to bind (loopback unless ``allow_non_loopback``).
+        host: address to bind; one that is not loopback needs ``key`` or ``insecure``.
+        key: shared key (:func:`~mimetic.stream.auth.load_key`): accept signed packets only.
+        insecure: allow a non-loopback ``host`` without a key (unsigned packets).
+        max_age_s: with a key, the freshness bound of ``send_time`` [s].
         joint_names: if given, frames of any other joint set are rejected
             (``unexpected_joint_set``) and frames carry these names before any HELLO.
         queue_size: bound of the :meth:`drain` queue (oldest dropped and counted).
@@ -85,7 +97,9 @@ class StreamReceiver:
         *,
         host: str = "127.0.0.1",
         joint_names: Sequence[str] | None = None,
-        allow_non_loopback: bool = False,
+        key: bytes | None = None,
+        insecure: bool = False,
+        max_age_s: float = DEFAULT_MAX_AGE_S,
         queue_size: int = 4096,
         rcvbuf: int = 4 << 20,
         poll_interval: float = 0.05,
@@ -95,7 +109,10 @@ class StreamReceiver:
             raise ConfigError(f"port must be 0..65535, got {port}", field="port")
         if queue_size < 1:
             raise ConfigError(f"queue_size must be >= 1, got {queue_size}", field="queue_size")
-        addr = resolve_host(host, allow_non_loopback=allow_non_loopback)
+        addr = resolve_host(host, allow_non_loopback=True)
+        check_peer(addr, host, port, key=key, insecure=insecure, role="listen")
+        self._key = key
+        self._guard = ReplayGuard(max_age_s) if key is not None else None
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
@@ -190,7 +207,7 @@ class StreamReceiver:
         with self._cond:
             self._c["packets_received"] += 1
             try:
-                packet = decode(data)
+                packet = decode(data, self._key)
                 reason = self._apply(packet, now, wall)
             except PacketError as exc:
                 reason = exc.reason
@@ -212,12 +229,26 @@ class StreamReceiver:
             self._retired.append(self._session)
             self._lost_retired += sum(p.tracker.lost for p in self._persons.values())
         self._session = session
+        if self._guard is not None:
+            self._guard.new_session()
         self._persons = {}
         self._ended = set()
         self._c["sessions"] += 1
         return True
 
     def _apply(self, packet: Packet, now: float, wall: float) -> RejectReason | None:
+        h = packet.header
+        guard = self._guard
+        if guard is not None:
+            reason = guard.check(h, current=self._session, retired=self._retired, wall=wall)
+            if reason is None:
+                reason = self._apply_packet(packet, now, wall)
+            if reason is None and h.session == self._session:
+                guard.accepted(h)
+            return reason
+        return self._apply_packet(packet, now, wall)
+
+    def _apply_packet(self, packet: Packet, now: float, wall: float) -> RejectReason | None:
         h = packet.header
         if isinstance(packet, Hello):
             self._c["hello_received"] += 1
@@ -243,16 +274,19 @@ class StreamReceiver:
             return RejectReason.SCHEMA_MISMATCH
         if self._expected is not None and len(self._expected) != h.n_joints:
             return RejectReason.SCHEMA_MISMATCH
-        self._c["frames_received"] += 1
         if not self._switch_session(h.session):
+            self._c["frames_received"] += 1
             self._c["reordered_stale"] += 1
             return None
         st = self._state(h.person)
         verdict, useq = st.tracker.classify(h.seq)
+        if self._key is not None and verdict in ("duplicate", "expired"):
+            return RejectReason.REPLAYED
+        self._c["frames_received"] += 1
         if verdict == "duplicate":
             self._c["duplicates"] += 1
             return None
-        if verdict == "stale":
+        if verdict in ("stale", "expired"):
             self._c["reordered_stale"] += 1
             return None
         self._c["frames_accepted"] += 1
@@ -368,9 +402,12 @@ class StreamReceiver:
             "reordered_stale": c["reordered_stale"],
             "rejected": dict(sorted(self._rejected.items())),
             "rejected_total": sum(self._rejected.values()),
+            "signed": self._key is not None,
+            "auth_rejected": sum(self._rejected[r.value] for r in AUTH_REASONS),
             "restarts": c["restarts"],
             "sessions": c["sessions"],
             "session": self._session,
+            "persons": sorted(self._latest),
             "hello_received": c["hello_received"],
             "bye_received": c["bye_received"],
             "frames_without_schema": c["frames_without_schema"],

@@ -7,7 +7,8 @@ time ``t = k / rate`` is the recording frame ``floor(t * fps)`` (nearest earlier
 interpolation, so validity masks stay true to the data).
 
 Datagrams go through a :class:`~mimetic.stream.transport.Transport` (UDP by default, or a
-:class:`~mimetic.stream.lossy.LossyChannel` in tests).
+:class:`~mimetic.stream.lossy.LossyChannel` in tests). With a ``key`` every packet is signed
+(:mod:`mimetic.stream.auth`); a destination that is not loopback needs a key or ``insecure``.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from mimetic.errors import ConfigError, DataFormatError
+from mimetic.stream.auth import check_peer
 from mimetic.stream.encoding import (
     check_u32,
     encode_bye,
@@ -38,7 +40,7 @@ from mimetic.stream.packets import (
     joint_set_id,
     max_frame_joints,
 )
-from mimetic.stream.transport import DEFAULT_PORT, Transport, UdpTransport
+from mimetic.stream.transport import DEFAULT_PORT, Transport, UdpTransport, resolve_host
 
 
 @runtime_checkable
@@ -70,6 +72,7 @@ class SendSummary:
     first_seq: int = 0
     next_seq: int = 0
     persons: int = 1
+    signed: bool = False
     extra: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
@@ -83,7 +86,7 @@ class SendSummary:
 class _PreparedPerson:
     """Per-person payloads packed once (valid bits + float32 coordinates per frame)."""
 
-    def __init__(self, motion: MotionLike, person: int) -> None:
+    def __init__(self, motion: MotionLike, person: int, *, signed: bool = False) -> None:
         names = tuple(str(n) for n in motion.joint_names)
         pos = np.asarray(motion.positions, dtype=np.float64)
         if pos.ndim != 3 or pos.shape[2] != 3 or pos.shape[1] != len(names) or len(pos) == 0:
@@ -96,9 +99,10 @@ class _PreparedPerson:
             raise DataFormatError(f"valid must be {pos.shape[:2]}, got {valid.shape}",
                                   path=getattr(motion, "source", None), field="valid")
         n_joints = len(names)
-        if frame_packet_size(n_joints) > MAX_PACKET_SIZE:
+        if frame_packet_size(n_joints, signed=signed) > MAX_PACKET_SIZE:
             raise DataFormatError(
-                f"{n_joints} joints do not fit in one packet (max {max_frame_joints()})",
+                f"{n_joints} joints do not fit in one {'signed ' if signed else ''}packet "
+                f"(max {max_frame_joints(signed=signed)})",
                 path=getattr(motion, "source", None), field="joint_names",
             )
         finite = np.isfinite(pos).all(axis=2)
@@ -118,11 +122,14 @@ class StreamSender:
         motions: a SkeletonMotion (or a sequence of them, one per person, same fps; the
             shortest sets the length). The wire ``person`` index is the position in this
             sequence (0-based), not ``SkeletonMotion.person`` (1-based).
-        port, host: destination (host must be loopback unless ``allow_non_loopback``).
+        port, host: destination (a non-loopback host needs ``key`` or ``insecure``).
         rate: send rate [Hz] (default: the recording's fps).
         loop: replay forever (frame sequence numbers keep increasing across passes).
         hello_interval: seconds between periodic HELLO packets (>0).
         transport: a ready transport (e.g. a :class:`LossyChannel`); overrides host/port.
+        key: shared key (:func:`~mimetic.stream.auth.load_key`): sign every packet.
+        insecure: allow unsigned packets to a non-loopback host (``allow_non_loopback`` is
+            the older name of the same permission).
         rng: draws the random session id (default: an unseeded generator).
         session: force the session id (u32) instead of drawing it.
         first_seq: sequence number of the first frame (u32; tests of the 2**32 wrap).
@@ -140,6 +147,8 @@ class StreamSender:
         hello_interval: float = 1.0,
         transport: Transport | None = None,
         allow_non_loopback: bool = False,
+        key: bytes | None = None,
+        insecure: bool = False,
         rng: np.random.Generator | None = None,
         session: int | None = None,
         first_seq: int = 0,
@@ -154,7 +163,9 @@ class StreamSender:
             raise ConfigError(f"fps must be > 0, got {fps}", field="fps")
         if any(abs(float(m.fps) - fps) > 1e-9 * fps for m in items):
             raise ConfigError("all persons must share one fps", field="fps")
-        self.persons = [_PreparedPerson(m, i) for i, m in enumerate(items)]
+        self.key = key
+        self.persons = [_PreparedPerson(m, i, signed=key is not None)
+                        for i, m in enumerate(items)]
         self.fps = fps
         self.rate = fps if rate is None else float(rate)
         if not (math.isfinite(self.rate) and self.rate > 0):
@@ -166,10 +177,12 @@ class StreamSender:
         self.n_frames = min(p.n_frames for p in self.persons)
         self.loop = loop
         self.hello_interval = float(hello_interval)
-        self.transport: Transport = (
-            transport if transport is not None
-            else UdpTransport(host, port, allow_non_loopback=allow_non_loopback)
-        )
+        if transport is None:
+            addr = resolve_host(host, allow_non_loopback=True)
+            check_peer(addr, host, port, key=key, insecure=insecure or allow_non_loopback,
+                       role="send")
+            transport = UdpTransport(addr, port, allow_non_loopback=True)
+        self.transport: Transport = transport
         if session is None:
             gen = rng if rng is not None else np.random.default_rng()
             session = int(gen.integers(0, 1 << 32, dtype=np.uint64))
@@ -181,7 +194,8 @@ class StreamSender:
         self._seq = first_seq
         self._t0: float | None = None
         self.summary = SendSummary(session=session, rate=self.rate, first_seq=first_seq,
-                                   next_seq=first_seq, persons=len(self.persons))
+                                   next_seq=first_seq, persons=len(self.persons),
+                                   signed=key is not None)
 
     # -- context manager -----------------------------------------------------------------
     def __enter__(self) -> StreamSender:
@@ -215,7 +229,7 @@ class StreamSender:
                 p.names, fps=self.fps, rate=self.rate, n_frames=p.n_frames,
                 n_persons=len(self.persons), person=p.person, session=self.session,
                 seq=self._seq, source_time=self._now(), send_time=time.time(),
-                flags=self._flags(),
+                flags=self._flags(), key=self.key,
             ))
             self.summary.hellos_sent += 1
 
@@ -227,7 +241,7 @@ class StreamSender:
             self._put(encode_frame_raw(
                 p.bodies[index], n_joints=p.n_joints, joint_set=p.joint_set,
                 session=self.session, seq=self._seq, source_time=t, send_time=time.time(),
-                frame_index=index, person=p.person, flags=flags,
+                frame_index=index, person=p.person, flags=flags, key=self.key,
             ))
         self._seq = (self._seq + 1) & U32_MASK
         self.summary.frames_sent += 1
@@ -239,7 +253,7 @@ class StreamSender:
             self._put(encode_bye(
                 joint_set=p.joint_set, n_joints=p.n_joints, session=self.session,
                 seq=self._seq, source_time=self._now(), send_time=time.time(),
-                reason=reason, person=p.person, flags=self._flags(),
+                reason=reason, person=p.person, flags=self._flags(), key=self.key,
             ))
             self.summary.byes_sent += 1
 

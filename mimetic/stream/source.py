@@ -3,18 +3,129 @@
 :class:`SkeletonStreamSource` answers "what is the latest frame of this person at time ``t``,
 and how old is it" for a started :class:`~mimetic.stream.receiver.StreamReceiver`; frames older
 than its ``timeout`` [s] count as the person being lost.
+
+For the scenarios' ``udp:`` person sources: :func:`parse_udp_source` reads ``udp:[HOST:]PORT``,
+:func:`open_receiver` starts a receiver there with the key of the environment
+(:func:`~mimetic.stream.auth.load_key`), and :func:`wait_for_sender` waits at most
+``connect_s`` for the person's first frame and otherwise raises :class:`StreamConnectError`
+saying what did (not) arrive.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from mimetic.errors import ConfigError
+from mimetic.errors import ConfigError, MimeticError
+from mimetic.stream.auth import KEY_ENV, KEY_FILE_ENV, KEY_HINT, check_peer, load_key
 from mimetic.stream.received import ReceivedFrame, Schema
 from mimetic.stream.receiver import StreamReceiver
+from mimetic.stream.transport import DEFAULT_PORT, resolve_host
+
+DEFAULT_CONNECT_S = 10.0
+"""Wall time [s] a ``udp:`` person source waits for its first frame (YAML ``connect_s``)."""
+DEFAULT_STOP_S = 2.0
+"""A stream with no new frame for this long [s] (wall time) has stopped: the run goes on
+without the person (counted as a stream timeout)."""
+
+RUN_REMEDY = (f"set the sender's key in ${KEY_FILE_ENV}=FILE or ${KEY_ENV}=KEY: a scenario "
+              "takes a person from the network only signed")
+
+_HINTS = {
+    "unsigned": "this receiver has a key and the sender signs nothing: give the sender the "
+                "same key",
+    "bad_signature": "the sender signs with another key",
+    "no_key": f"the sender signs and this receiver has no key: set it ({KEY_HINT})",
+    "replayed": "replayed packets (or a sender restarted with its clock set back)",
+    "clock_skew": "the sender's clock and this machine's disagree by more than max_age_s "
+                  "(or packets replayed from an old capture)",
+}
+
+
+class StreamConnectError(MimeticError, TimeoutError):
+    """No usable frame of the person arrived within ``connect_s``."""
+
+
+def parse_udp_source(source: str) -> tuple[str, int] | None:
+    """``"udp:PORT"`` or ``"udp:HOST:PORT"`` -> ``(host, port)``; None if not ``udp:``.
+
+    Raises:
+        ConfigError: a ``udp:`` source whose port is not an integer 0..65535.
+    """
+    if not source.startswith("udp:"):
+        return None
+    host, _, port_s = source[4:].rpartition(":")
+    try:
+        port = int(port_s)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535 or (host == "" and ":" in source[4:]):
+        raise ConfigError(f"expected udp:PORT or udp:HOST:PORT with PORT 0..65535, got "
+                          f"{source!r}", field="source")
+    return host or "127.0.0.1", port
+
+
+def open_receiver(host: str = "127.0.0.1", port: int = DEFAULT_PORT, *,
+                  environ: Mapping[str, str] | None = None) -> StreamReceiver:
+    """A started receiver on ``host:port`` with the environment's stream key, if any.
+
+    A non-loopback ``host`` is refused without a key (no ``--insecure`` here: a scenario
+    takes a person from the network only signed).
+
+    Raises:
+        ConfigError: bad key, port in use, or a network address without a key.
+    """
+    key = load_key(environ=environ)
+    check_peer(resolve_host(host, allow_non_loopback=True), host, port, key=key,
+               insecure=False, role="listen", remedy=RUN_REMEDY)
+    return StreamReceiver(port, host=host, key=key).start()
+
+
+def _what_arrived(rx: StreamReceiver, person: int) -> str:
+    st = rx.stats()
+    if st["packets_received"] == 0:
+        return "nothing arrived"
+    rej = {k: v for k, v in st["rejected"].items() if v}
+    parts = [f"{st['packets_received']} packets arrived"]
+    if st["frames_accepted"] == 0 and rej:
+        parts.append("all rejected: " + ", ".join(f"{k} {v}" for k, v in rej.items()))
+        parts += [_HINTS[k] for k in rej if k in _HINTS]
+    elif st["frames_accepted"] == 0:
+        parts.append("but no FRAME")
+    elif person not in st["persons"]:
+        parts.append(f"with frames of person(s) {st['persons']} but none of person {person}")
+    else:
+        parts.append("frames but no HELLO with their joint names")
+    return "; ".join(parts)
+
+
+def wait_for_sender(rx: StreamReceiver, connect_s: float, *, person: int = 0,
+                    started: float | None = None) -> ReceivedFrame:
+    """Wait until a frame of ``person`` with its joint names has arrived.
+
+    Args:
+        rx: a started receiver. connect_s: the wait [s] (wall time).
+        started: ``time.monotonic()`` when the wait began (default now; the caller may have
+            listened while it was busy with something else).
+
+    Raises:
+        StreamConnectError: nothing usable within ``connect_s``; the message says what came.
+    """
+    deadline = (time.monotonic() if started is None else started) + connect_s
+    while True:
+        frame = rx.latest(person)
+        if frame is not None and frame.joint_names is not None:
+            return frame
+        if time.monotonic() >= deadline:
+            break
+        time.sleep(0.01)
+    raise StreamConnectError(
+        f"no MMSK stream on udp://{rx.host}:{rx.port} within {connect_s:g} s (connect_s): "
+        f"{_what_arrived(rx, person)}; start a sender (mimetic stream serve FILE --port "
+        f"{rx.port}), check the port, or raise connect_s")
 
 
 @dataclass(frozen=True)

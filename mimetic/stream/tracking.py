@@ -30,7 +30,9 @@ SEQ_WINDOW = 4096
 class SequenceTracker:
     """Classifies the sequence numbers of one (session, person) stream; bounded memory.
 
-    ``classify(seq)`` returns ``("new" | "duplicate" | "stale", unwrapped_seq)``.
+    ``classify(seq)`` returns ``("new" | "duplicate" | "stale" | "expired", unwrapped_seq)``
+    ("expired": older than the window, so whether it was seen is not known; the receiver
+    counts it as ``reordered_stale``, or, with a key, as a replay).
     """
 
     def __init__(self, window: int = SEQ_WINDOW) -> None:
@@ -68,7 +70,7 @@ class SequenceTracker:
         if u == self.newest:
             return "duplicate", u
         if self.newest - u >= w:
-            return "stale", u  # too old to know: not counted as unique
+            return "expired", u  # too old to know: not counted as unique
         if self._seen[u % w]:
             return "duplicate", u
         self._seen[u % w] = 1

@@ -1,7 +1,8 @@
 """Where the sender's datagrams go: the :class:`Transport` interface and UDP on loopback.
 
-:func:`resolve_host` refuses non-loopback addresses unless asked (this machine only allows
-loopback traffic); :class:`UdpTransport` sends each datagram to one ``(host, port)``.
+:func:`resolve_host` refuses non-loopback addresses unless asked (the sender and the receiver
+allow them with a key or ``insecure``, :func:`mimetic.stream.auth.check_peer`);
+:class:`UdpTransport` sends each datagram to one ``(host, port)``.
 """
 
 from __future__ import annotations
@@ -39,9 +40,8 @@ def resolve_host(host: str, *, allow_non_loopback: bool = False) -> str:
     addr = infos[0][4][0]
     if not ipaddress.ip_address(addr).is_loopback and not allow_non_loopback:
         raise ConfigError(
-            f"host {host!r} ({addr}) is not a loopback address; this machine only allows "
-            "loopback traffic (use 127.0.0.1, or pass allow_non_loopback / "
-            "--allow-non-loopback on purpose)",
+            f"host {host!r} ({addr}) is not a loopback address (use 127.0.0.1, or set a "
+            "stream key or pass --insecure on purpose)",
             field="host",
         )
     return addr
