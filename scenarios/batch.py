@@ -1,7 +1,10 @@
 """Run scenarios over many seeds and check the stability targets.
 
     python -m mimetic_scenarios.batch [NAME ...] [--seeds 10] [--duration S] [--jobs 2]
-                                      [--json OUT]
+                                      [--address ADDR] [--json OUT]
+
+The runs are Ray tasks: a local Ray with ``--jobs`` CPUs by default, or an existing cluster
+with ``--address`` (:func:`mimetic_scenarios.sweep.ray_session`, the same as ``mimetic sweep``).
 
 Targets checked per run (motion scenarios and switch_storm): no fall, zero self-contacts,
 zero joint-limit violations, no NaN, every QP failure recovered, min CoM margin >= 0; for
@@ -11,14 +14,16 @@ kicks and leg guards additionally single support with the swing foot >= 3 cm off
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import ray
 from mimetic_scenarios.runner import run_scenario
 from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
+from mimetic_scenarios.sweep import ray_session
+
+from mimetic.outputs import write_json
 
 SINGLE_SUPPORT = ("kick_left", "kick_right", "leg_guard")
 DEFAULT = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kick_left",
@@ -58,12 +63,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("names", nargs="*", default=list(DEFAULT))
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--duration", type=float, default=None)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=2, help="local Ray: CPUs to use")
+    ap.add_argument("--address", default=None, help="join an existing Ray cluster")
     ap.add_argument("--json", dest="json_out", default=None)
     a = ap.parse_args(argv)
     jobs = [(n, s, a.duration) for n in a.names for s in range(a.seeds)]
-    with ProcessPoolExecutor(a.jobs) as ex:
-        results = list(ex.map(_one, jobs))
+    with ray_session(a.address, a.jobs):
+        remote = ray.remote(num_cpus=1)(_one)
+        results = ray.get([remote.remote(job) for job in jobs])
     table: dict[str, Any] = {}
     for n in a.names:
         rs = [r for r in results if r["scenario"] == Path(n).stem or r["scenario"] == n]
@@ -93,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
               f"ss {t['single_support_s_mean']:.2f}s rtf {t['rtf_median']:.1f} "
               f"{t['failed'] or ''}", flush=True)
     if a.json_out:
-        Path(a.json_out).write_text(json.dumps({"table": table, "runs": results}, indent=1))
+        write_json(a.json_out, {"table": table, "runs": results})
     return 0 if all(t["passed"] == t["runs"] for t in table.values()) else 1
 
 

@@ -130,7 +130,7 @@ def _progress(total: int | None) -> Callable[[dict[str, Any]], None]:
 
 
 @contextlib.contextmanager
-def _ray_session(address: str | None, workers: int | None) -> Iterator[int]:
+def ray_session(address: str | None, workers: int | None) -> Iterator[int]:
     """Start (and at the end stop) a local Ray, or join ``address``; a Ray the caller has
     already started in this process is used as it is and left running. Yields its CPUs."""
     own = not ray.is_initialized()
@@ -291,7 +291,7 @@ def run_sweep(sweep_path: Path, out: Path | None = None, *, address: str | None 
               f"{len(jobs) - len(todo)} finished runs skipped, {len(todo)} to run", flush=True)
         new: list[dict[str, Any]] = []
         if todo:
-            with _ray_session(address, workers) as cpus:
+            with ray_session(address, workers) as cpus:
                 new = _run_tasks(todo, store, workers or cpus, _progress(len(todo)))
         by_key = {**finished, **{r["key"]: r for r in new}}
         records = [by_key[j.key] for j in jobs]
@@ -300,7 +300,7 @@ def run_sweep(sweep_path: Path, out: Path | None = None, *, address: str | None 
               f"{len(scenarios)} scenarios x {len(spec.seeds)} seeds, {spec.tune.mode} "
               f"{spec.tune.aggregate} {spec.tune.metric}; {len(finished)} finished runs in "
               f"{out / 'runs'} are reused", flush=True)
-        with _ray_session(address, workers) as cpus:
+        with ray_session(address, workers) as cpus:
             records, best = _run_tune(spec, scenarios, store, out, workers or cpus,
                                       _progress(None))
         write_json(out / "best.json", best)
