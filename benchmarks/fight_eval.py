@@ -1,49 +1,67 @@
 """Evaluate the virtual fight over many seeds and strategies (the README's fight table).
 
 ``python -m mimetic_benchmarks.fight_eval [--seeds 20] [--strategies short_circuit,counter,hold]
-[--duration 30] [--model DIR] [--json OUT]``: one model (trained once on procedural fights with
-the scenario's training settings, or loaded), then ``scenarios/virtual_fight.yaml``'s fight
-for every seed and strategy in the MuJoCo closed loop. Per strategy: attacks, right-reply
-rate, counter rate, reaction latency (median and p90 over all right replies), hits taken,
-counters landed, late decisions, and the stability figures (falls, self-contacts, joint-limit
-violations, NaN, the worst CoM margin). ``hold`` is the baseline robot that only holds its
-guard. Runs one fight at a time (about 3 s of wall time per 30 s fight).
+[--duration 30] [--model DIR] [--workers N] [--address ADDR] [--json OUT]``: one model
+(trained once on procedural fights with the scenario's training settings, or loaded), then
+``scenarios/virtual_fight.yaml``'s fight for every seed and strategy in the MuJoCo closed
+loop. Per strategy: attacks, right-reply rate, counter rate, reaction latency (median and p90
+over all right replies), hits taken, counters landed, late decisions, and the stability
+figures (falls, self-contacts, joint-limit violations, NaN, the worst CoM margin). ``hold`` is
+the baseline robot that only holds its guard. Every fight is a Ray task (a local Ray with
+``--workers`` CPUs, or an existing cluster with ``--address``;
+:func:`mimetic_scenarios.sweep.ray_session`); the model is trained once and shared with the
+workers through Ray's object store. About 3 s of CPU per 30 s fight; the per-fight real-time
+factor and decision times are those of a worker sharing the machine.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+import ray
 from mimetic_control.config import load_config
+from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.run import fight_model, run_fight
 from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
+from mimetic_scenarios.sweep import ray_session
 
 from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.strategy import STRATEGIES
+from mimetic.outputs import write_json
 
 __all__ = ["evaluate", "format_table", "main"]
 
 
+def _fight(fight: FightSpec, seed: int, duration: float,
+           model: InteractionModel) -> dict[str, Any]:
+    """One fight in the closed loop (what a Ray task runs): its metrics."""
+    return run_fight(fight, seed, duration, load_config(), model=model).metrics
+
+
 def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
-             model: InteractionModel | None = None) -> dict[str, Any]:
-    """Fights of every strategy for seeds ``0..seeds-1``; aggregate figures per strategy."""
+             model: InteractionModel | None = None, workers: int | None = None,
+             address: str | None = None) -> dict[str, Any]:
+    """Fights of every strategy for seeds ``0..seeds-1`` as Ray tasks; aggregate figures per
+    strategy (``workers``: CPUs of a local Ray; ``address``: join a cluster instead)."""
     spec = load_scenario(SCENARIO_DIR / "virtual_fight.yaml")
     fight = spec.fight
     assert fight is not None
     t0 = time.perf_counter()
     model = fight_model(fight) if model is None else model
-    cfg = load_config()
     out: dict[str, Any] = {"seeds": seeds, "duration_s": duration, "strategies": {},
                            "train_s": round(time.perf_counter() - t0, 1)}
+    with ray_session(address, workers):
+        shared = ray.put(model)
+        task = ray.remote(num_cpus=1)(_fight)
+        refs = {name: [task.remote(replace(fight, strategy=name), s, duration, shared)
+                       for s in range(seeds)] for name in strategies}
+        fights = {name: ray.get(r) for name, r in refs.items()}
     for name in strategies:
-        rows = [run_fight(replace(fight, strategy=name), s, duration, cfg, model=model).metrics
-                for s in range(seeds)]
+        rows = fights[name]
         per = [a for r in rows for a in r["per_attack"]]
         lat = np.array([a["latency_s"] for a in per if a["right_reply"]])
         n = len(per)
@@ -94,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strategies", default="short_circuit,counter,hold")
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--model", default=None, help="a saved model folder (mimetic train)")
+    ap.add_argument("--workers", type=int, default=None, help="local Ray: CPUs (default all)")
+    ap.add_argument("--address", default=None, help="join an existing Ray cluster")
     ap.add_argument("--json", dest="json_out", default=None)
     a = ap.parse_args(argv)
     names = tuple(x for x in a.strategies.split(",") if x)
@@ -101,11 +121,12 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         ap.error(f"unknown strategies {unknown}: expected {', '.join(STRATEGIES)}")
     model = InteractionModel.load(a.model) if a.model else None
-    r = evaluate(a.seeds, names, duration=a.duration, model=model)
+    r = evaluate(a.seeds, names, duration=a.duration, model=model, workers=a.workers,
+                 address=a.address)
     print(format_table(r))
     print(f"({a.seeds} seeds x {a.duration:.0f} s per strategy; wall {r['wall_s']} s)")
     if a.json_out:
-        Path(a.json_out).write_text(json.dumps(r, indent=2) + "\n")
+        write_json(a.json_out, r)
     return 0
 
 
