@@ -1,13 +1,18 @@
-# Largest 0.1 s trunk push survived per direction (bisection on the impulse).
+# Largest 0.1 s trunk push survived per direction (bisection on the impulse), standing in
+# guard and in the middle of a kick's single-support phase (`during`: a pattern is played
+# once, nominal, and pushed in the middle of its first single-support phase).
+# `mimetic run scenarios/push_sweep.yaml` prints the table (directions x during).
 name: push_sweep
-description: bisection on the trunk push impulse, standing in guard
-duration_s: 3.0
+description: bisection on the trunk push impulse, standing in guard and mid-kick
+duration_s: 3.1              # a standing run: push_time + duration + settle_s
 reference:
   kind: stand
 push_sweep:
-  directions: [forward, backward, left, right]
+  directions: [forward, backward, left, right, forward_left, forward_right, backward_left,
+               backward_right]
+  during: [stand, kick_left, kick_right]
   max_impulse: 4.0
   tolerance: 0.05
-  push_time: 1.0
+  push_time: 1.0             # standing: when the push starts [s]
   duration: 0.1
-  settle_s: 2.0
+  settle_s: 2.0              # no fall within this long after the push = survived [s]

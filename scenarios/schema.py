@@ -17,8 +17,13 @@ Example::
       speed: [0.85, 1.15]
       variation: 1.0
       gap_s: [0.0, 0.3]          # guard-pose hold between repetitions
-    pushes:
+    pushes:                      # inside the scenario: time + duration <= duration_s
       - {time: 2.0, direction: forward, impulse: 1.0, duration: 0.1}
+    expect:                      # checked by `mimetic run` (mimetic_scenarios.expect)
+      max_swing_foot_height_m: {min: 0.05}
+
+A ``push_sweep:`` block (:class:`PushSweepSpec`) makes ``mimetic run`` bisect on the push
+impulse instead, ``during: [stand, kick_left]`` standing and in mid single support.
 
 ``direction`` is ``forward``/``backward``/``left``/``right``, a diagonal (``forward_left``,
 ``forward_right``, ``backward_left``, ``backward_right``) or a 2- or 3-vector (world frame).
@@ -31,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from mimetic_control.loop import NAMED_DIRECTIONS
+from mimetic_scenarios.expect import ExpectSpec
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.imitation.config import ImitationConfig
 from mimetic_scenarios.symbol_training import SymbolTrainingConfig, empty_range
@@ -41,6 +47,7 @@ DIRECTION_NAMES = tuple(NAMED_DIRECTIONS)  # the four axes and the four diagonal
 AXIS_NAMES = ("forward", "backward", "left", "right")
 PATTERN_NAMES = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kick_left",
                  "kick_right", "step_back", "idle_sway")
+STANDING = "stand"  # push_sweep.during: the standing robot (else a pattern name)
 
 
 @dataclass(frozen=True)
@@ -78,7 +85,7 @@ class PushSpec(Config):
 class ReferenceSpec(Config):
     """What the decision loop plays."""
 
-    kind: str = field(choices=("stand", "repeat", "switch_storm", "imitate", "fight"))
+    kind: str = field(choices=("stand", "repeat", "switch_storm", "imitate", "fight", "probe"))
     patterns: tuple[str, ...] = field((), choices=PATTERN_NAMES)
     amplitude: tuple[float, float] = field_like(SymbolTrainingConfig, "amplitude",
                                                 default=(1.0, 1.0))
@@ -92,7 +99,7 @@ class ReferenceSpec(Config):
         problem = empty_range(self, ("amplitude", "speed", "gap_s", "switch_interval_s"))
         if problem:
             return problem
-        if self.kind not in ("stand", "imitate", "fight") and not self.patterns:
+        if self.kind not in ("stand", "imitate", "fight", "probe") and not self.patterns:
             return ("patterns", f"kind {self.kind!r} needs at least one pattern "
                                 f"({', '.join(PATTERN_NAMES)})")
         return None
@@ -108,6 +115,8 @@ class PushSweepSpec(Config):
     push_time: float = field(1.0, lo=0.0, hi=60.0, unit="s")
     duration: float = field(0.1, lo=0.01, hi=5.0, unit="s")
     settle_s: float = field(2.0, lo=0.1, hi=60.0, unit="s")
+    during: tuple[str, ...] = field((STANDING,), choices=(STANDING, *PATTERN_NAMES),
+                                    doc="stand, or a pattern pushed mid single support")
 
 
 @dataclass(frozen=True)
@@ -156,8 +165,18 @@ class ScenarioSpec(Config):
     push_sweep: PushSweepSpec | None = field(None)
     imitate: ImitateSpec | None = field(None)
     fight: FightSpec | None = field(None)
+    expect: ExpectSpec = field(ExpectSpec(), doc="expectations checked by mimetic run")
 
     def validate(self) -> tuple[str, str] | None:
+        for i, p in enumerate(self.pushes):
+            if p.time >= self.duration_s:
+                return (f"pushes[{i}].time", f"push at {p.time:g} s starts at or after the end "
+                                            f"of the scenario (duration_s {self.duration_s:g} s)")
+            if p.time + p.duration > self.duration_s + 1e-9:
+                return (f"pushes[{i}].duration",
+                        f"push from {p.time:g} s for {p.duration:g} s ends at "
+                        f"{p.time + p.duration:g} s, after the end of the scenario "
+                        f"(duration_s {self.duration_s:g} s)")
         if (self.reference.kind == "imitate") != (self.imitate is not None):
             return ("imitate", "reference kind 'imitate' and an 'imitate:' block go together")
         if (self.reference.kind == "fight") != (self.fight is not None):

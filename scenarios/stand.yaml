@@ -9,3 +9,7 @@ pushes:
   - {time: 3.0, direction: backward, impulse: 1.0, duration: 0.1}
   - {time: 5.0, direction: left, impulse: 1.0, duration: 0.1}
   - {time: 7.0, direction: right, impulse: 1.0, duration: 0.1}
+expect:                      # checked by `mimetic run` (exit 1 when broken); also: no fall,
+                             # the safety counters 0 (mimetic_scenarios.expect)
+  min_com_margin_m: {min: 0.02}
+  max_tilt_deg: {max: 8.0}

@@ -9,3 +9,7 @@ reference:
   speed: [0.85, 1.15]
   variation: 1.0
   gap_s: [0.0, 0.3]
+expect:                      # checked by `mimetic run` (exit 1 when broken); also: no fall,
+                             # the safety counters 0 (mimetic_scenarios.expect)
+  min_com_margin_m: {min: 0.03}
+  max_tilt_deg: {max: 3.0}

@@ -9,3 +9,7 @@ reference:
   speed: [0.85, 1.15]
   variation: 1.0
   switch_interval_s: [0.2, 1.0]
+expect:                      # checked by `mimetic run` (exit 1 when broken); also: no fall,
+                             # the safety counters 0 (mimetic_scenarios.expect)
+  min_com_margin_m: {min: 0.005}
+  max_tilt_deg: {max: 8.0}

@@ -24,7 +24,8 @@ REQUIRED = ("fell", "self_contacts", "joint_limit_violations", "nan_count", "qp_
 
 def test_registry_is_complete() -> None:
     expected = {"stand", "switch_storm", "guard", "punch_left", "punch_right", "duck",
-                "leg_guard", "kick_left", "kick_right", "step_back", "idle_sway"}
+                "leg_guard", "kick_left", "kick_right", "step_back", "idle_sway", "kick_push",
+                "duck_deep"}
     assert expected <= set(ALL)
 
 

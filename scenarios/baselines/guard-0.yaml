@@ -1,0 +1,18 @@
+# Stability baseline of `mimetic check` (scenarios/check_spec.py explains every key).
+# `value` is the figure of the reference run, stored by `mimetic check --update`; a figure
+# regresses when it is worse (`worse`) by more than max(rel * |value|, abs) (abs in the
+# figure's unit: the looser of the two). The counters must stay 0; a fall always fails.
+# Edit tolerances by hand; values only with --update.
+name: guard-0
+scenario: "guard"
+seed: 0
+description: "guard, whole scenario"
+quick: false
+counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
+figures:
+  - {metric: min_com_margin_m, value: 0.0441472, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 0.0403141, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 0.441848, worse: higher, rel: 0.2, abs: 1}
+  - {metric: tracking_rmse_rad, value: 0.00920799, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
+  - {metric: min_command_limit_margin_rad, value: 0.360206, worse: lower, rel: 0.2, abs: 0.003}

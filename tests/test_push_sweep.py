@@ -1,0 +1,91 @@
+"""The push sweep (:func:`mimetic_scenarios.runner.push_sweep`): bisection on the trunk push,
+standing and in the middle of a kick's single-support phase. Real closed-loop runs, coarse
+tolerances (the full table is ``mimetic run scenarios/push_sweep.yaml``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from mimetic_control.config import load_config
+from mimetic_control.loop import run_closed_loop
+from mimetic_control.support import PHASE_CODES
+from mimetic_scenarios.runner import (
+    pattern_reference,
+    push_sweep,
+    push_table_text,
+    push_window,
+    run_scenario,
+)
+from mimetic_scenarios.schema import PushSweepSpec, load_scenario, resolve_scenario_path
+
+from mimetic.errors import ConfigError
+
+SINGLE = PHASE_CODES["single"]
+
+
+def _bracket(log: list[dict[str, Any]], key: str, value: float, tol: float) -> None:
+    """The bisection's invariant on the runs it made: ``value`` survived (or is 0), a push at
+    most ``tol`` larger fell."""
+    runs = [r for r in log if r["key"] == key]
+    assert value == 0.0 or any(r["survived"] and r["impulse"] == value for r in runs)
+    assert any(not r["survived"] and value < r["impulse"] <= value + tol + 1e-12
+               for r in runs)
+
+
+def test_standing_forward_limit() -> None:
+    cfg = load_config()
+    sweep = PushSweepSpec(directions=("forward",), max_impulse=2.0, tolerance=0.2,
+                          settle_s=1.5)
+    log: list[dict[str, Any]] = []
+    table = push_sweep(cfg, sweep, log=log)
+    assert list(table) == ["forward"]
+    assert 1.0 <= table["forward"] <= 1.6  # ~1.31 N s at 0.05 N s resolution
+    _bracket(log, "forward", table["forward"], 0.2)
+    assert all(r["push_time"] == 1.0 and r["sim_s"] > 0 for r in log)
+
+
+def test_mid_kick_push_is_in_single_support_and_weaker_than_standing() -> None:
+    cfg = load_config()
+    t = push_window(cfg, "kick_left", 0.1)
+    res = run_closed_loop(cfg, pattern_reference("kick_left"), t + 0.5)
+    k0 = int(round(t / cfg.wbc_dt))
+    assert np.all(res.recorder.phase[k0:k0 + 10] == SINGLE)  # the whole 0.1 s push
+    sweep = PushSweepSpec(directions=("left",), during=("stand", "kick_left"),
+                          max_impulse=3.2, tolerance=0.4, settle_s=1.5)
+    log: list[dict[str, Any]] = []
+    table = push_sweep(cfg, sweep, log=log)
+    assert list(table) == ["left", "kick_left.left"]
+    assert table["left"] >= 2.0  # ~2.47 standing
+    assert 0.2 <= table["kick_left.left"] < table["left"] - 0.8  # ~0.72 on one foot
+    _bracket(log, "kick_left.left", table["kick_left.left"], 0.4)
+    assert {r["push_time"] for r in log if r["key"] == "kick_left.left"} == {t}
+    text = push_table_text(table, 0.1)
+    assert "stand" in text.splitlines()[1] and "kick_left" in text.splitlines()[1]
+    assert text.splitlines()[2].split() == ["left", f"{table['left']:.3f}",
+                                            f"{table['kick_left.left']:.3f}"]
+
+
+def test_kick_push_scenario_pushes_land_in_single_support() -> None:
+    path = resolve_scenario_path("kick_push")
+    spec = load_scenario(path)
+    cfg = load_config()
+    assert spec.pushes[0].time == pytest.approx(push_window(cfg, "kick_left", 0.1))
+    res = run_scenario(spec, 0, scenario_path=path)
+    assert not res.metrics["fell"]
+    for p in spec.pushes:
+        k0 = int(round(p.time / cfg.wbc_dt))
+        n = int(round(p.duration / cfg.wbc_dt))
+        assert np.all(res.recorder.phase[k0:k0 + n] == SINGLE), p
+
+
+def test_sweep_spec_and_window_errors() -> None:
+    with pytest.raises(ConfigError, match=r"during\[1\].*unknown value 'kick_middle'"):
+        PushSweepSpec(during=("stand", "kick_middle"))
+    with pytest.raises(ConfigError, match=r"push_sweep\.during.*single-support phase of "
+                                          r"kick_left lasts .* shorter than the 2\.0 s push"):
+        push_window(load_config(), "kick_left", 2.0)
+    shipped = load_scenario(resolve_scenario_path("push_sweep")).push_sweep
+    assert shipped is not None and len(shipped.directions) == 8
+    assert shipped.during == ("stand", "kick_left", "kick_right")
