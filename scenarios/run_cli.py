@@ -121,7 +121,9 @@ def main(args: argparse.Namespace) -> int:
                                               "scenario": to_dict(spec)})
     with record_status([out / "metrics.json", args.json_out], info):
         if spec.reference.kind == "fight":
-            return fight_scenario_main(args, spec, cfg, out)
+            code = fight_scenario_main(args, spec, cfg, out)
+            metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+            return code or _verdict(spec, metrics)
         if spec.push_sweep is not None:
             return _push_sweep(args, spec, cfg, out)
         return _closed_loop(args, spec, cfg, path, out)
@@ -188,7 +190,12 @@ def _closed_loop(args: argparse.Namespace, spec: ScenarioSpec, cfg: Any, path: P
     if session is not None:
         print(json.dumps({k: m[k] for k in ("recognised_symbol", "performed")}))
     print(f"run folder: {out}", file=sys.stderr)
-    broken = evaluate_expectations(spec, m)
+    return _verdict(spec, m)
+
+
+def _verdict(spec: ScenarioSpec, metrics: dict[str, Any]) -> int:
+    """Exit code of a run: 1 (each broken expectation named on stderr) or 0."""
+    broken = evaluate_expectations(spec, metrics)
     for msg in broken:
         print(f"mimetic: expectation broken: {msg}", file=sys.stderr)
     return 1 if broken else 0
