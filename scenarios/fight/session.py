@@ -45,6 +45,7 @@ from mimetic.outputs import (
     staged_files,
     write_json,
 )
+from mimetic.progress import is_quiet
 
 __all__ = ["progress_bar", "train_main", "run_fight_folder", "demo_main", "STABILITY_KEYS",
            "FIGHT_KEYS", "FIGHT_FILES", "DEMO_FILES", "close_video", "check_model_folder"]
@@ -95,7 +96,10 @@ def check_model_folder(out: str | Path, config: str | Path | None, overwrite: bo
 
 
 def progress_bar(stage: str, frac: float, *, width: int = 30) -> None:
-    """Draw ``[#####.....]  50% stage`` on stderr (one line, redrawn)."""
+    """Draw ``[#####.....]  50% stage`` on stderr (one line, redrawn) -- only on a terminal
+    and unless quiet (``mimetic -q``, ``MIMETIC_QUIET``), like :mod:`mimetic.progress`."""
+    if is_quiet() or not sys.stderr.isatty():
+        return
     n = int(round(width * min(max(frac, 0.0), 1.0)))
     sys.stderr.write(f"\r[{'#' * n}{'.' * (width - n)}] {frac:4.0%} {stage:<40}")
     if frac >= 1.0:
