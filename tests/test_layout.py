@@ -66,7 +66,7 @@ ALLOWED: dict[str, set[str]] = {
     "mocap": {"base"},
     "stream": {"base", "mocap"},
     "datasets": {"base"},
-    "evaluation": {"base", "symbols", "datasets"},
+    "evaluation": {"base", "symbols", "datasets", "interaction"},
     "plotting": {"base", "symbols"},
     "robot": _LIBRARY,
     "control": _LIBRARY | {"robot"},

@@ -277,3 +277,86 @@ def test_from_params_rejects_non_left_to_right():
     A = np.full((3, 3), 1 / 3)
     with pytest.raises(DataFormatError, match="left-to-right"):
         LeftRightHMM.from_params(A, np.zeros((3, 2)), np.ones((3, 2)))
+
+
+# -- a fit never carries NaN or inf on (issue 12) ------------------------------------------------
+#: three SBU "exchanging" pairs (both persons' raw joint positions [m], 90-D, the longest 45
+#: frames): a 15-state fit on them overflows the scaled E-step (alpha * beta = inf * 0) at the
+#: parameters of its 3rd iteration
+_SBU_OVERFLOW = ("s01s02/07/002", "s02s06/07/001", "s04s06/07/002")
+
+
+def _sbu_two_person_positions(root) -> list[np.ndarray]:
+    from mimetic.mocap.registry import load_motion
+
+    out = []
+    for pid in _SBU_OVERFLOW:
+        a, b = (load_motion(root / "Skeletons_Check" / pid / f"skeleton_{k}.mat") for k in "AB")
+        out.append(np.hstack([a.positions.reshape(a.n_frames, -1),
+                              b.positions.reshape(b.n_frames, -1)]))
+    return out
+
+
+def test_long_two_person_kinect_fit_overflow_is_exact_and_silent(dataset):
+    import mimetic.symbols.hmm_passes as H
+
+    seqs = _sbu_two_person_positions(dataset("sbu_kinect_interaction"))
+    assert max(len(s) for s in seqs) == 45 and all(np.isfinite(s).all() for s in seqs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any RuntimeWarning fails the test
+        m3 = LeftRightHMM(15, n_iter=3).fit(seqs)
+        # the block of these sequences at those parameters: the scaled pass overflows
+        offset = np.concatenate(seqs).mean(axis=0)
+        idx = H.padded_blocks(np.array([len(s) for s in seqs]), 15 + 90)[0]
+        X, lengths = H.pad_block(seqs, idx, offset)
+        T, M, D = X.shape
+        W2, W1, c = H.emission_params(m3.means_, m3.vars_, offset)
+        logB = ((X * X).reshape(-1, D) @ W2 + X.reshape(-1, D) @ W1 + c).reshape(T, M, 15)
+        pad = np.arange(T)[:, None] >= lengths[None, :]
+        eB = np.exp(np.maximum(logB - logB.max(axis=-1, keepdims=True), H.EXP_CLIP))
+        eB[pad] = 1.0
+        with np.errstate(all="ignore"):
+            alpha, beta, _ = H._scaled_fb_full(eB, np.eye(15)[0], m3.stay_, 1 - m3.stay_[:-1])
+            assert alpha is not None and not np.isfinite(alpha * beta).all(), \
+                "these sequences no longer overflow the scaled pass: pick others"
+        log_stay, log_next = H.log_transitions(m3.stay_)
+        log_start = np.where(np.arange(15) == 0, 0.0, -np.inf)
+        got = H.estep_block(logB, lengths, pad, m3.stay_, log_stay, log_next, log_start, xi=True)
+        ref = H._estep_block_log(logB, lengths, pad, log_stay, log_next, log_start, xi=True)
+        for g, r in zip(got, ref, strict=True):
+            assert np.all(np.isfinite(g))
+            np.testing.assert_allclose(g, r, rtol=1e-9, atol=1e-12)
+        # and the whole fit: finite, its likelihood that of the exact log-space scorer
+        m = LeftRightHMM(15, n_iter=10).fit(seqs)
+    for a in (m.means_, m.vars_, m.transmat_, m.occupancy_, m.history_):
+        assert np.isfinite(a).all()
+    assert np.all(np.diff(m.history_) > -1e-6 * abs(m.history_[-1]))
+    assert m.loglik_ == pytest.approx(sum(m.score(s) for s in seqs), rel=1e-12)
+
+
+@pytest.mark.parametrize("big", [1e200, 1e160])
+def test_fit_on_overflowing_data_stops_naming_the_sequence(big):
+    rng = np.random.default_rng(21)
+    seqs = [rng.normal(0, 1, (20, 3)) for _ in range(3)]
+    seqs[1][5, 2] = big
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(DataFormatError, match=r"frame 5 holds a value") as exc:
+            LeftRightHMM(4).fit(seqs)
+    assert exc.value.field == "sequences[1]"
+
+
+def test_nonfinite_estep_statistics_stop_the_fit():
+    from mimetic.symbols.hmm_finite import check_block, check_params
+
+    idx = np.array([4, 7, 2])
+    gamma = np.zeros((5, 3, 2))
+    check_block("E-step statistics", [gamma, 0.0], idx, 3)  # finite: no error
+    gamma[2, 1, 0] = np.nan
+    with pytest.raises(DataFormatError, match=r"iteration 3.*sequences\[7\]") as exc:
+        check_block("E-step statistics", [gamma, 0.0], idx, 3)
+    assert exc.value.field == "sequences[7]"
+    with pytest.raises(DataFormatError, match=r"sequences\[2\], sequences\[4\]"):
+        check_block("E-step statistics", [np.zeros((5, 3, 2)), float("inf")], idx, 1)
+    with pytest.raises(DataFormatError, match="M-step"):
+        check_params(np.zeros((2, 2)), np.array([[1.0, np.inf], [1, 1]]), np.ones(2), 2)

@@ -20,6 +20,7 @@ import numpy as np
 
 from mimetic.errors import DataFormatError
 from mimetic.symbols.generation import MotionGenerator
+from mimetic.symbols.hmm import LeftRightHMM
 from mimetic.symbols.hmm_passes import forward_block, log_transitions
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
 from mimetic.symbols.space import ProtoSymbolSpace
@@ -143,11 +144,23 @@ class MetaSpace:
         occupancy, ``sum_{i<s} occ(i) + occ(s) / 2``)."""
         m = self.space.models[k]
         occ = m.occupancy_ / m.occupancy_.sum()
-        log_stay, log_next = log_transitions(m.stay_)
         with np.errstate(divide="ignore"):
-            log_start = np.log(occ)
-        logB = m.log_emissions(np.asarray(window, dtype=np.float64))[:, None, :]
-        _, alpha = forward_block(logB, None, log_start, log_stay, log_next, keep=True)
-        a = alpha[-1, 0]  # type: ignore[index]
-        p = np.exp(a - a.max())
-        return float(p @ (np.cumsum(occ) - 0.5 * occ) / p.sum())
+            return _filtered_phase(m, window, np.log(occ))
+
+    def phase_from_start(self, joint: np.ndarray, k: int) -> float:
+        """As :meth:`phase` for a trajectory ``joint (T, D)`` that begins where the interaction
+        begins (a segmented recording): the forward pass starts in state 1."""
+        log_start = np.full(self.space.models[k].n_states_, -np.inf)
+        log_start[0] = 0.0
+        return _filtered_phase(self.space.models[k], joint, log_start)
+
+
+def _filtered_phase(m: LeftRightHMM, window: np.ndarray, log_start: np.ndarray) -> float:
+    """Normalised time of the filtered state at the last frame of ``window`` under ``m``."""
+    occ = m.occupancy_ / m.occupancy_.sum()
+    log_stay, log_next = log_transitions(m.stay_)
+    logB = m.log_emissions(np.asarray(window, dtype=np.float64))[:, None, :]
+    _, alpha = forward_block(logB, None, log_start, log_stay, log_next, keep=True)
+    a = alpha[-1, 0]  # type: ignore[index]
+    p = np.exp(a - a.max())
+    return float(p @ (np.cumsum(occ) - 0.5 * occ) / p.sum())

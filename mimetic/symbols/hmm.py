@@ -33,6 +33,7 @@ import numpy as np
 
 from mimetic.errors import DataFormatError, NotFittedError
 from mimetic.symbols.checks import check_sequence, check_sequences
+from mimetic.symbols.hmm_finite import centre_and_floor, check_block, check_params
 from mimetic.symbols.hmm_init import time_split_init
 from mimetic.symbols.hmm_passes import (
     emission_params,
@@ -248,16 +249,17 @@ class LeftRightHMM:
 
         Raises:
             DataFormatError: empty list, NaN/inf, ragged or mismatched dimensions (names the
-                sequence and frame), or invalid hyper-parameters.
+                sequence and frame), or invalid hyper-parameters; data so large that the
+                Gaussian terms overflow, or any non-finite E-step statistic or parameter
+                (names the sequence: the fit never carries NaN or inf on,
+                :mod:`mimetic.symbols.hmm_finite`).
         """
         self._check_hyper()
         seqs = check_sequences(sequences, "sequences")
         S = int(self.n_states)
         D = seqs[0].shape[1]
-        allX = np.concatenate(seqs, axis=0)
-        n_frames = allX.shape[0]
-        offset = allX.mean(axis=0)
-        floor = np.maximum(self.min_var, self.rel_var_floor * allX.var(axis=0))
+        n_frames = sum(s.shape[0] for s in seqs)
+        offset, floor = centre_and_floor(seqs, self.min_var, self.rel_var_floor)
 
         means, variances, stay = time_split_init(seqs, S, offset, floor)
 
@@ -270,7 +272,7 @@ class LeftRightHMM:
             pad = np.arange(T)[:, None] >= lengths[None, :]
             ends = np.nonzero(lengths >= S)[0] if self.end_in_last and S > 1 else []
             end_rows = (lengths[ends] - 1, np.asarray(ends, dtype=np.int64))
-            blocks.append((T, M, lengths, flat, flat * flat, pad, end_rows))
+            blocks.append((T, M, lengths, flat, flat * flat, pad, end_rows, idx))
         log_start = np.full(S, -np.inf)
         log_start[0] = 0.0
 
@@ -285,11 +287,14 @@ class LeftRightHMM:
             xs = np.zeros(S)
             xn = np.zeros(max(S - 1, 0))
             total = 0.0
-            for T, M, lengths, flat, flat2, pad, end_rows in blocks:
-                logB = (flat2 @ W2 + flat @ W1 + c).reshape(T, M, S)
+            for T, M, lengths, flat, flat2, pad, end_rows, idx in blocks:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    logB = (flat2 @ W2 + flat @ W1 + c).reshape(T, M, S)
+                check_block("emission log-densities", [logB], idx, n_done)
                 logB[end_rows[0], end_rows[1], :-1] = _NOT_HERE
                 ll, gamma, bxs, bxn = estep_block(logB, lengths, pad, stay, log_stay,
                                                   log_next, log_start, xi=True)
+                check_block("E-step statistics", [gamma, ll, bxs, bxn], idx, n_done)
                 total += ll
                 gflat = gamma.reshape(T * M, S)
                 g += gflat.sum(axis=0)
@@ -309,6 +314,7 @@ class LeftRightHMM:
                 den = xs[:-1] + xn
                 okt = den > 1e-300
                 stay[:-1][okt] = xs[:-1][okt] / den[okt]
+            check_params(means, variances, stay, n_done)
             if len(history) >= 2 and (history[-1] - history[-2]) < self.tol * n_frames:
                 break
 
@@ -318,11 +324,14 @@ class LeftRightHMM:
         W2, W1, c = emission_params(means, variances, np.zeros(D))
         total = 0.0
         occ = np.zeros(S)
-        for T, M, lengths, flat, flat2, pad, end_rows in blocks:
-            logB = (flat2 @ W2 + flat @ W1 + c).reshape(T, M, S)
+        for T, M, lengths, flat, flat2, pad, end_rows, idx in blocks:
+            with np.errstate(over="ignore", invalid="ignore"):
+                logB = (flat2 @ W2 + flat @ W1 + c).reshape(T, M, S)
+            check_block("emission log-densities", [logB], idx, n_done)
             logB[end_rows[0], end_rows[1], :-1] = _NOT_HERE
             ll, gamma, _, _ = estep_block(logB, lengths, pad, stay, log_stay, log_next,
                                           log_start, xi=False)
+            check_block("E-step statistics", [gamma, ll], idx, n_done)
             total += ll
             occ += gamma.sum(axis=(0, 1))
         self.loglik_ = total

@@ -1,0 +1,279 @@
+"""``mimetic eval interaction``: the meta level on real two-person recordings, against plain
+classifiers and reply baselines computed in the same run.
+
+Input: :class:`~mimetic.interaction.relation.TwoPartyRecording` s (the actor plays the person,
+the reactor the robot's role), split into folds (``--cv sets``: leave one recording group,
+SBU's two-person set, out; or one train/test fold). Per fold everything is trained on the
+training recordings only (:mod:`.interaction_route`, :mod:`.interaction_reply`); a test
+recording whose class training does not know is *reported apart* (``unknown``: how many, and
+what each was taken for) and enters no other figure.
+
+Figures (``--json``), over the test recordings of known classes:
+
+- ``accuracy``: class of the whole recording by meta recognition (maximum likelihood of the
+  meta symbols, start in state 1) of the joint trajectory ``[x_R; x_H]`` as recorded (the
+  reactor's motion is the robot's own, known motion); ``accuracy_at`` {"0.25", "0.5",
+  "0.75"}: from the first 25/50/75 % of the frames (``max(1, round(f T))``; the points are
+  causal, so this is what was recognisable at that moment). ``confusion``: rows true, columns
+  predicted (whole recordings). ``per_class``.
+- ``closed_loop``: the same when the robot *replaces* the reactor: its half of the joint
+  trajectory is what it generates itself, from the person alone (Fig. 2(3),
+  :meth:`SymbolRoute.closed_loop`).
+- ``reply_accuracy``, ``reply_dtw``, ``reply_frame`` [rad]: the robot's generated reply of the
+  closed loop judged by an independent classifier of replies and against the real reactor's
+  retargeted reply (joint space relative to the start pose; :mod:`.interaction_reply`).
+  ``reply_classifier.accuracy_on_real`` is that classifier on the real test replies: the
+  ceiling of ``reply_accuracy``.
+- ``plain``: the plain classifiers the route is built from, per-class HMMs on the same
+  observations: ``both`` (the two parties' observations side by side: compare with
+  ``accuracy``) and ``person`` (the actor's alone: compare with ``closed_loop``).
+- ``baselines``: ``still``, ``mirror``, ``nearest``, ``class_mean`` replies with the same reply
+  figures; ``class_mean`` uses the route's closed-loop recognition. ``nearest_recognition``:
+  the class of the nearest training recording (a DTW 1-nearest-neighbour classifier of the
+  person's motion so far), whole recording and at the fractions.
+- ``sequences``: every test recording's predictions and reply figures; ``unknown``: the
+  recordings of classes training does not know, with what each was taken for.
+
+**Settings.** :class:`~mimetic.evaluation.interaction_route.RouteSettings` defaults, fixed
+before the full run: they were chosen on development folds (7 of SBU's 21 sets held out one at
+a time), never by the result of a full run; nothing is chosen per test fold.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from mimetic.errors import ConfigError
+from mimetic.evaluation.interaction_reply import (
+    BASELINES,
+    ClassMeanReply,
+    as_reply,
+    mirror_reply,
+    nearest_replies,
+    real_reply,
+    reply_errors,
+    still_reply,
+)
+from mimetic.evaluation.interaction_route import (
+    HMMClassifier,
+    RouteSettings,
+    SymbolRoute,
+    auto_states,
+)
+from mimetic.interaction.relation import TwoPartyRecording
+
+__all__ = ["FRACTIONS", "Fold", "folds_by_group", "evaluate_interaction"]
+
+#: Observed fractions of ``accuracy_at``.
+FRACTIONS = (0.25, 0.5, 0.75)
+#: Relative variance floor of the reply classifier (5 % of the pooled variance, as the meta
+#: space's floor): it judges smooth generated or averaged replies as well as the noisy
+#: recorded ones it learns from (without it a class's mean reply is taken for another class).
+REPLY_VAR_FLOOR = 0.05
+
+Fold = tuple[str, Sequence[TwoPartyRecording], Sequence[TwoPartyRecording]]
+
+
+def folds_by_group(recs: Sequence[TwoPartyRecording]) -> list[Fold]:
+    """Leave-one-group-out folds ``(group, train, test)``.
+
+    Raises:
+        ConfigError: a recording without a group, or fewer than 2 groups.
+    """
+    missing = [r.name for r in recs if r.group is None]
+    if missing:
+        raise ConfigError(f"--cv sets needs the set of every recording; none for {missing[0]} "
+                          "(layout <set>/<class>/<rep>/<file>)", field="--cv")
+    groups = sorted({str(r.group) for r in recs})
+    if len(groups) < 2:
+        raise ConfigError(f"--cv sets needs at least 2 sets, got {groups}", field="--cv")
+    return [(g, [r for r in recs if r.group != g], [r for r in recs if r.group == g])
+            for g in groups]
+
+
+def _at(predict: Callable[[int | None], str], T: int) -> dict[str, str]:
+    out = {"1.0": predict(None)}
+    out.update({str(f): predict(max(1, int(round(f * T)))) for f in FRACTIONS})
+    return out
+
+
+def _test_one(rec: TwoPartyRecording, route: SymbolRoute, plain: dict[str, HMMClassifier],
+              reply_clf: HMMClassifier, cm: ClassMeanReply, train: Sequence[TwoPartyRecording]
+              ) -> dict[str, Any]:
+    T = rec.n_frames
+    joint = route.observed(rec)
+    cl_joint, gen, pred_frames = route.closed_loop(rec)
+    both = _both_obs(rec)
+    person = rec.actor_obs()
+    nq = rec.q_reactor.shape[1]
+    near, near_labels = nearest_replies(rec, train)
+    replies = {"symbol": as_reply(gen[:, :nq], gen[:, nq:]), "still": still_reply(rec),
+               "mirror": mirror_reply(rec), "nearest": near,
+               "class_mean": cm.reply(rec, pred_frames)}
+    real = real_reply(rec)
+    rep = {}
+    for k, r in replies.items():
+        dtw, frame = reply_errors(r, real, nq)
+        rep[k] = {"class": reply_clf.predict(r), "dtw": dtw, "frame": frame}
+    return {
+        "name": rec.name, "group": rec.group, "label": rec.label, "n_frames": T,
+        "observed": _at(lambda n: route.classify(joint, n), T),
+        "closed_loop": _at(lambda n: route.classify(cl_joint, n), T),
+        "plain_both": _at(lambda n: plain["both"].predict(both, n), T),
+        "plain_person": _at(lambda n: plain["person"].predict(person, n), T),
+        "replies": rep, "real_reply_class": reply_clf.predict(real),
+        "nearest": _at(lambda n: near_labels[-1 if n is None else n - 1], T),
+    }
+
+
+def _both_obs(r: TwoPartyRecording) -> np.ndarray:
+    return np.hstack([r.actor_obs(), r.reactor_obs()])
+
+
+def _by_class(train: Sequence[TwoPartyRecording],
+              obs: Callable[[TwoPartyRecording], np.ndarray]) -> dict[str, list[np.ndarray]]:
+    return {c: [obs(r) for r in train if r.label == c] for c in sorted({r.label for r in train})}
+
+
+def _accuracy(rows: Sequence[dict[str, Any]], key: str, frac: str = "1.0") -> float:
+    if not rows:
+        return float("nan")
+    return float(np.mean([r[key][frac] == r["label"] for r in rows]))
+
+
+def _confusion(rows: Sequence[dict[str, Any]], key: str, labels: Sequence[str]
+               ) -> dict[str, Any]:
+    idx = {c: i for i, c in enumerate(labels)}
+    M = np.zeros((len(labels), len(labels)), dtype=np.int64)
+    for r in rows:
+        M[idx[r["label"]], idx[r[key]["1.0"]]] += 1
+    return {"labels": list(labels), "matrix": M.tolist()}
+
+
+def _recognition(rows: Sequence[dict[str, Any]], key: str, labels: Sequence[str]
+                 ) -> dict[str, Any]:
+    return {"accuracy": _accuracy(rows, key),
+            "accuracy_at": {str(f): _accuracy(rows, key, str(f)) for f in FRACTIONS},
+            "confusion": _confusion(rows, key, labels)}
+
+
+def _reply_figures(rows: Sequence[dict[str, Any]], method: str, labels: Sequence[str]
+                   ) -> dict[str, Any]:
+    def figs(rs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+        if not rs:
+            return {"n": 0}
+        rep = [r["replies"][method] for r in rs]
+        return {"n": len(rs),
+                "reply_accuracy": float(np.mean([p["class"] == r["label"]
+                                                 for p, r in zip(rep, rs, strict=True)])),
+                "reply_dtw": float(np.mean([p["dtw"] for p in rep])),
+                "reply_frame": float(np.mean([p["frame"] for p in rep]))}
+
+    out = figs(rows)
+    out["per_class"] = {c: figs([r for r in rows if r["label"] == c]) for c in labels}
+    return out
+
+
+def evaluate_interaction(
+    folds: Sequence[Fold],
+    *,
+    settings: RouteSettings | None = None,
+    seed: int = 0,
+    cv: str = "sets",
+    on_fold: Callable[[int, int, str], None] | None = None,
+) -> dict[str, Any]:
+    """Run the evaluation over ``folds`` and return the JSON-ready result (module doc).
+
+    Args:
+        folds: ``(name, train, test)`` per fold (:func:`folds_by_group`, or one train/test
+            split).
+        settings: the route's settings (default :class:`RouteSettings`).
+        seed: seed of the triple averaging (meta and robot generation).
+        cv: name of the cross-validation, for the report.
+        on_fold: called as ``on_fold(done, total, name)`` after each fold (progress).
+
+    Raises:
+        ConfigError: a fold with fewer than 2 training classes or no test recording.
+    """
+    st = settings or RouteSettings()
+    t0 = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    unknown: list[dict[str, Any]] = []
+    per_fold: list[dict[str, Any]] = []
+    for k, (name, train, test) in enumerate(folds):
+        if not test:
+            raise ConfigError(f"fold {name!r} has no test recording", field="--test")
+        S = st.n_states or auto_states([r.n_frames for r in train])
+        fst = RouteSettings(**{**st.to_dict(), "n_states": S})
+        route = SymbolRoute.fit(train, fst, np.random.default_rng([seed, k]))
+        known = set(route.classes)
+
+        plain = {"both": HMMClassifier(_by_class(train, _both_obs), S, st.n_iter),
+                 "person": HMMClassifier(_by_class(train, TwoPartyRecording.actor_obs), S,
+                                         st.n_iter)}
+        reply_clf = HMMClassifier(_by_class(train, real_reply), S, st.n_iter,
+                                  rel_var_floor=REPLY_VAR_FLOOR)
+        cm = ClassMeanReply(train, st.gen_frames)
+        fold_rows = []
+        for rec in test:
+            if rec.label not in known:
+                unknown.append({"name": rec.name, "label": rec.label, "fold": name,
+                                "predicted": route.classify(route.observed(rec))})
+                continue
+            row = _test_one(rec, route, plain, reply_clf, cm, train)
+            row["fold"] = name
+            fold_rows.append(row)
+        rows.extend(fold_rows)
+        per_fold.append({"fold": name, "n_test": len(fold_rows),
+                         "accuracy": _accuracy(fold_rows, "observed"),
+                         "closed_loop": _accuracy(fold_rows, "closed_loop"),
+                         "plain_both": _accuracy(fold_rows, "plain_both")})
+        if on_fold is not None:
+            on_fold(k + 1, len(folds), name)
+    labels = sorted({r["label"] for r in rows} | {c for r in rows for c in (
+        r["observed"]["1.0"], r["closed_loop"]["1.0"], r["plain_both"]["1.0"],
+        r["plain_person"]["1.0"], r["nearest"]["1.0"])})
+    obs = _recognition(rows, "observed", labels)
+    sym = _reply_figures(rows, "symbol", labels)
+    result: dict[str, Any] = {
+        "accuracy": obs["accuracy"], "accuracy_at": obs["accuracy_at"],
+        "reply_accuracy": sym.get("reply_accuracy", float("nan")),
+        "reply_dtw": sym.get("reply_dtw", float("nan")),
+        "reply_frame": sym.get("reply_frame", float("nan")),
+        "per_class": {c: {"n": sum(r["label"] == c for r in rows),
+                          "accuracy": _accuracy([r for r in rows if r["label"] == c],
+                                                "observed"),
+                          "closed_loop": _accuracy([r for r in rows if r["label"] == c],
+                                                   "closed_loop"),
+                          **{k: v for k, v in sym["per_class"][c].items() if k != "n"}}
+                      for c in labels if any(r["label"] == c for r in rows)},
+        "confusion": obs["confusion"],
+        "closed_loop": _recognition(rows, "closed_loop", labels),
+        "plain": {"both": _recognition(rows, "plain_both", labels),
+                  "person": _recognition(rows, "plain_person", labels)},
+        "baselines": {b: _reply_figures(rows, b, labels) for b in BASELINES},
+        "nearest_recognition": _recognition(rows, "nearest", labels),
+        "reply_classifier": {"accuracy_on_real": float(np.mean(
+            [r["real_reply_class"] == r["label"] for r in rows])) if rows else float("nan")},
+        "unknown": _unknown_summary(unknown),
+        "n_sequences": len(rows), "n_folds": len(folds), "cv": cv, "per_fold": per_fold,
+        "settings": st.to_dict(), "seed": int(seed),
+        "errors": [{"name": r["name"], "true": r["label"], "predicted": r["observed"]["1.0"]}
+                   for r in rows if r["observed"]["1.0"] != r["label"]],
+        "sequences": rows,
+        "timing_s": {"total": time.perf_counter() - t0},
+    }
+    return result
+
+
+def _unknown_summary(unknown: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    classes: dict[str, dict[str, Any]] = {}
+    for u in unknown:
+        c = classes.setdefault(u["label"], {"n": 0, "predicted": {}})
+        c["n"] += 1
+        c["predicted"][u["predicted"]] = c["predicted"].get(u["predicted"], 0) + 1
+    return {"n": len(unknown), "classes": classes, "sequences": list(unknown)}
