@@ -8,11 +8,13 @@ torque and the robot would sink), so the measurement enters through the *targets
 - **CoM target (ankle strategy).** With the measured CoM ``c`` and its velocity ``v`` expressed
   relative to the measured support feet, and the planned CoM ``c*`` relative to the planned feet,
   the capture point is ``xi = c + v / omega`` (``omega = sqrt(g / h)``). The CoM target becomes
-  ``c* - com_kp (c - c*) - capture_kp (xi - c*) - cop_kp (p - p*)`` (clipped to
-  ``max_correction_m``): a robot falling forward gets a kinematic target behind it, the position
-  servos lean it back and the ankle torque moves the CoP forward to catch it. The hard support
+  ``c* - com_kp (c - c*) - capture_kp (xi - c*)`` (clipped to ``max_correction_m``): a robot
+  falling forward gets a kinematic target behind it, the position servos lean it back and the
+  ankle torque moves the CoP forward to catch it. The hard support
   polygon constraint still applies to the corrected target, so the correction never asks for a
-  CoM outside the feet.
+  CoM outside the feet. (The measured centre of pressure is *not* fed back: an extra term
+  ``- cop_kp (p - c*)`` made the largest survived push smaller standing, for either sign of
+  the gain, and helped only some kick pushes -- issue 8; the CoP is measured for the metrics.)
 - **Trunk orientation target (hip strategy).** The measured trunk roll/pitch error is mirrored
   into the trunk task target with gain ``trunk_kp``: a trunk tilted forward gets an upright
   target tilted backward, the hips pull it back.
@@ -52,38 +54,42 @@ class BalanceFeedback:
         b = cfg.balance
         self.com_kp = b.com_kp
         self.capture_kp = b.capture_kp
-        self.cop_kp = b.cop_kp
         self.max_corr = b.max_correction_m
         self.trunk_kp = b.trunk_kp
         self.omega = float(np.sqrt(GRAVITY / cfg.support.com_height_m))
-        self.last_correction = np.zeros(2)
-        self.last_capture_error = np.zeros(2)
+        self.last_correction = (0.0, 0.0)
+        self.last_capture_error = (0.0, 0.0)
 
-    def com_correction(self, com_meas_rel: np.ndarray, com_vel: np.ndarray,
-                       com_plan_rel: np.ndarray, cop_rel: np.ndarray | None,
-                       cop_plan_rel: np.ndarray | None) -> np.ndarray:
-        """Correction (2,) [m] to add to the planned CoM target (all inputs foot-relative xy)."""
-        e = com_meas_rel[:2] - com_plan_rel[:2]
-        xi = com_meas_rel[:2] + com_vel[:2] / self.omega
-        e_xi = xi - com_plan_rel[:2]
-        corr = -self.com_kp * e - self.capture_kp * e_xi
-        if self.cop_kp > 0 and cop_rel is not None and cop_plan_rel is not None \
-                and np.isfinite(cop_rel).all():
-            corr -= self.cop_kp * (cop_rel - cop_plan_rel)
-        n = math.hypot(float(corr[0]), float(corr[1]))
+    def com_correction_xy(self, cx: float, cy: float, vx: float, vy: float, px: float,
+                          py: float) -> tuple[float, float]:
+        """Correction (x, y) [m] to add to the planned CoM target, from the measured CoM
+        ``(cx, cy)`` [m] and velocity ``(vx, vy)`` [m/s] relative to the measured support feet
+        and the planned CoM ``(px, py)`` [m] relative to the planned feet."""
+        ex, ey = cx - px, cy - py
+        xx, xy = cx + vx / self.omega - px, cy + vy / self.omega - py  # capture-point error
+        kx = -self.com_kp * ex - self.capture_kp * xx
+        ky = -self.com_kp * ey - self.capture_kp * xy
+        n = math.hypot(kx, ky)
         if n > self.max_corr:
-            corr *= self.max_corr / n
-        self.last_correction = corr
-        self.last_capture_error = e_xi
-        return corr
+            kx *= self.max_corr / n
+            ky *= self.max_corr / n
+        self.last_correction = (kx, ky)
+        self.last_capture_error = (xx, xy)
+        return kx, ky
 
     def trunk_target(self, R_meas: np.ndarray, yaw: float) -> np.ndarray:
         """Trunk orientation target (3, 3): upright at ``yaw`` [rad], tilted against the
         measured roll/pitch by ``trunk_kp``."""
-        roll, pitch = roll_pitch(R_meas)
+        z0, z1, z2 = float(R_meas[0, 2]), float(R_meas[1, 2]), float(R_meas[2, 2])
+        pitch = math.atan2(z0, z2)
+        roll = math.atan2(-z1, math.hypot(z0, z2))
         lim = 0.3
         r = min(max(-self.trunk_kp * roll, -lim), lim)
         p = min(max(-self.trunk_kp * pitch, -lim), lim)
+        cr, sr = math.cos(r), math.sin(r)
+        cp, sp = math.cos(p), math.sin(p)
+        if yaw == 0.0:
+            return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
         cy, sy = math.cos(yaw), math.sin(yaw)
         rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
         return rz @ rot_xy(r, p)

@@ -108,7 +108,6 @@ class Balance(Config):
     trunk_kp: float = field(lo=0.0, hi=2.0)
     com_kp: float = field(lo=0.0, hi=5.0)
     capture_kp: float = field(lo=0.0, hi=5.0)
-    cop_kp: float = field(lo=0.0, hi=5.0)
     max_correction_m: float = field(lo=0.0, hi=0.1, unit="m")
     velocity_filter_hz: float = field(lo=0.1, hi=500.0, unit="Hz")
 
@@ -154,6 +153,9 @@ class MetricsConfig(Config):
 
     joint_limit_tolerance_rad: float = field(lo=0.0, hi=0.5, unit="rad")
     torque_saturation_frac: float = field(lo=0.5, hi=1.0)
+    self_contact_tolerance_m: float = field(lo=0.0, hi=0.02, unit="m",
+                                            doc="robot geoms closer than this count as a "
+                                                "self-contact (0: penetration only)")
 
 
 @dataclass(frozen=True)

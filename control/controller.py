@@ -34,10 +34,13 @@ from mimetic_control.config import ControllerConfig
 from mimetic_control.failsafe import FailSafe
 from mimetic_control.geometry import signed_margin
 from mimetic_control.measurement import Measurement
+from mimetic_control.reference import SUPPORT_LABELS
 from mimetic_control.smoothing import RuckigSmoother
 from mimetic_control.support import SupportSchedule
 from mimetic_control.wbc import SIDES, WBCProblem, build_wbc, set_posture, solve_wbc
 from mimetic_robot import model as robot_model
+
+from mimetic.errors import DataFormatError
 
 #: one QP solve: problem in, joint targets (20,) [rad] out (raises on an infeasible problem)
 SolveFn = Callable[[WBCProblem], np.ndarray]
@@ -45,9 +48,9 @@ SolveFn = Callable[[WBCProblem], np.ndarray]
 
 def _inside(point: np.ndarray, polygon: np.ndarray, margin: float) -> np.ndarray:
     """``point`` moved toward the polygon's centroid until it is ``margin`` [m] inside."""
-    c = polygon.mean(axis=0)
     if signed_margin(point, polygon) >= margin:
         return point
+    c = polygon.mean(axis=0)
     if signed_margin(c, polygon) <= margin:
         return c
     lo, hi = 0.0, 1.0  # bisection on the segment centroid -> point
@@ -82,9 +85,11 @@ class WholeBodyController:
                  solve: SolveFn | None = None) -> None:
         self.cfg = cfg
         self.prob: WBCProblem = build_wbc(cfg, self_collision=self_collision)
+        self._dt = cfg.wbc_dt  # [s]
         self.solve: SolveFn = solve_wbc if solve is None else solve
         self.ref_robot = robot_model.load_placo(collision_pairs=False)
         self.ref_q_idx = robot_model.placo_q_indices(self.ref_robot)
+        self._foot_frames = (robot_model.FOOT_FRAMES["left"], robot_model.FOOT_FRAMES["right"])
         sm = cfg.smoothing
         self.smoother = RuckigSmoother(cfg.wbc_dt, sm.max_velocity, sm.max_acceleration,
                                        sm.max_jerk)
@@ -119,6 +124,10 @@ class WholeBodyController:
         self.q_smooth = robot_model.STAND_POSE.copy()
         self.failsafe.q_safe = robot_model.STAND_POSE.copy()
         self.last_ok = True
+        self._ref_q = np.array(self.ref_robot.state.q, dtype=float)
+        self._q_ref_seen: object = None
+        self._q_ref_finite = True
+        self._q_ref_new = False
 
     def _feet_center(self, sides: tuple[str, ...]) -> np.ndarray:
         if len(sides) == 1:
@@ -148,66 +157,88 @@ class WholeBodyController:
 
     def _update_ref_robot(self) -> None:
         r = self.ref_robot
-        q = np.array(r.state.q, dtype=float)
+        q = self._ref_q
         q[self.ref_q_idx] = self.q_smooth
         r.state.q = q
         r.update_kinematics()
 
-    def _reference_com(self) -> np.ndarray:
-        """Planned-world CoM (2,) [m] of the smoothed reference: its CoM relative to its
-        support feet, placed on the planned support feet (the motion library's own weight
-        shift, already smooth)."""
+    def _reference_com(self, fl: list, fr: list) -> np.ndarray:
+        """Planned-world CoM (2,) [m] of the smoothed reference in double support: its CoM
+        relative to its two feet, placed on the planned support feet ``fl``, ``fr`` (their
+        task targets as nested lists; the motion library's own weight shift, already
+        smooth)."""
         r = self.ref_robot
-        sched = self.schedule
-        sides = (sched.stance,) if sched.phase in ("shift", "single", "land") and sched.stance \
-            else SIDES
-        com = np.asarray(r.com_world())[:2]
-        ref_feet = np.mean([np.asarray(r.get_T_world_frame(robot_model.FOOT_FRAMES[s]))[:2, 3]
-                            for s in sides], axis=0)
-        return self._feet_center(sides) + (com - ref_feet)
+        com = r.com_world().tolist()
+        a = r.get_T_world_frame(self._foot_frames[0]).tolist()
+        b = r.get_T_world_frame(self._foot_frames[1]).tolist()
+        return np.array([
+            0.5 * (fl[0][3] + fr[0][3]) + (com[0] - 0.5 * (a[0][3] + b[0][3])),
+            0.5 * (fl[1][3] + fr[1][3]) + (com[1] - 0.5 * (a[1][3] + b[1][3]))])
 
     # ------------------------------------------------------------------ targets
     def _set_targets(self, meas: Measurement) -> None:
         p = self.prob
         sc = self.cfg.support
         sched = self.schedule
-        if sched.phase in ("shift", "single", "land") and sched.stance is not None:
+        phase, stance = sched.phase, sched.stance
+        single = phase in ("shift", "single", "land") and stance is not None
+        # plain floats from here (numpy scalars cost several times more per operation)
+        fl = p.feet["left"].T_world_frame.tolist()
+        fr = p.feet["right"].T_world_frame.tolist()
+        off = self.com_offset.tolist()
+        if single:
             # over the stance sole's centre (sagittal offset as at STAND_POSE), a few mm inward
-            st_T = p.feet[sched.stance].T_world_frame
-            inward = st_T[:2, :2] @ np.array([0.0, 0.003 if sched.stance == "left" else -0.003])
-            desired = st_T[:2, 3] + np.array([self.com_offset[0], 0.0]) - inward
+            st_T = fl if stance == "left" else fr
+            w = 0.003 if stance == "left" else -0.003
+            desired = np.array([st_T[0][3] + off[0] - st_T[0][1] * w,
+                                st_T[1][3] - st_T[1][1] * w])
         else:
             # double support: sagittal fixed (centred), lateral = the reference's own weight
             # shift, kept inside the two soles' polygon
-            centre = self._feet_center(SIDES) + self.com_offset
-            desired = self._reference_com()
-            desired[0] = centre[0]
+            cx = 0.5 * (fl[0][3] + fr[0][3]) + off[0]
+            cy = 0.5 * (fl[1][3] + fr[1][3]) + off[1]
+            desired = self._reference_com(fl, fr)
+            desired[0] = cx
             lim = sc.double_lateral_limit_m
-            desired[1] = float(np.clip(desired[1], centre[1] - lim, centre[1] + lim))
+            desired[1] = min(max(desired[1], cy - lim), cy + lim)
             desired = _inside(desired, p.support_polygon(SIDES), sc.shift_margin_m)
         # nominal CoM: velocity- and acceleration-limited approach of the desired point
-        dt = self.cfg.wbc_dt
-        d = desired - self.com_nominal
-        n = math.hypot(float(d[0]), float(d[1]))
+        dt = self._dt
+        nom = self.com_nominal.tolist()
+        vel = self.com_vel_nominal.tolist()
+        des = desired.tolist()
+        dx, dy = des[0] - nom[0], des[1] - nom[1]
+        n = math.hypot(dx, dy)
         a = sc.shift_accel_mps2
-        v_des = np.zeros(2) if n < 1e-6 else d / n * min(sc.shift_speed_mps,
-                                                         float(np.sqrt(2.0 * a * n)))
-        dv = v_des - self.com_vel_nominal
-        nv = math.hypot(float(dv[0]), float(dv[1]))
+        if n < 1e-6:
+            vx = vy = 0.0
+        else:
+            sp = min(sc.shift_speed_mps, math.sqrt(2.0 * a * n))
+            vx, vy = dx / n * sp, dy / n * sp
+        dvx, dvy = vx - vel[0], vy - vel[1]
+        nv = math.hypot(dvx, dvy)
         if nv > a * dt:
-            dv *= a * dt / nv
-        self.com_vel_nominal = self.com_vel_nominal + dv
-        self.com_nominal = self.com_nominal + self.com_vel_nominal * dt
+            dvx *= a * dt / nv
+            dvy *= a * dt / nv
+        vel = (vel[0] + dvx, vel[1] + dvy)
+        nom = (nom[0] + vel[0] * dt, nom[1] + vel[1] * dt)
+        self.com_vel_nominal = np.array(vel)
+        self.com_nominal = np.array(nom)
 
-        sides = sched.sides()
-        meas_feet = meas.foot_pos[sides[0]][:2] if len(sides) == 1 else \
-            0.5 * (meas.foot_pos[sides[0]][:2] + meas.foot_pos[sides[1]][:2])
-        plan_feet = self._feet_center(sides)
-        c_plan = np.asarray(p.robot.com_world())
-        corr = self.balance.com_correction(meas.com[:2] - meas_feet, meas.com_vel,
-                                           c_plan[:2] - plan_feet, None, None)
-        target = np.array([*(self.com_nominal + corr), c_plan[2]])
-        p.com.target_world = target
+        mf = meas.foot_pos
+        if single and phase != "shift":  # the sides carrying the robot: the stance foot
+            mfx, mfy = mf[stance][:2].tolist()
+            pfx, pfy = st_T[0][3], st_T[1][3]
+        else:
+            ml, mr = mf["left"].tolist(), mf["right"].tolist()
+            mfx, mfy = 0.5 * (ml[0] + mr[0]), 0.5 * (ml[1] + mr[1])
+            pfx, pfy = 0.5 * (fl[0][3] + fr[0][3]), 0.5 * (fl[1][3] + fr[1][3])
+        c_plan = p.robot.com_world().tolist()
+        mc = meas.com.tolist()
+        mv = meas.com_vel.tolist()
+        kx, ky = self.balance.com_correction_xy(mc[0] - mfx, mc[1] - mfy, mv[0], mv[1],
+                                                c_plan[0] - pfx, c_plan[1] - pfy)
+        p.com.target_world = np.array([nom[0] + kx, nom[1] + ky, c_plan[2]])
         p.trunk.R_world_frame = self.balance.trunk_target(meas.base_rot, self.yaw0)
         set_posture(p, sched.posture(self.q_smooth))
         sched.place_swing_foot()
@@ -217,24 +248,38 @@ class WholeBodyController:
              *, new_decision: bool = False) -> np.ndarray:
         """One WBC tick at time ``t`` [s]: returns the joint targets (20,) [rad] to send.
 
-        ``q_ref`` (20,) [rad] and ``label`` are the latest decision (held between decisions);
-        ``new_decision`` marks the tick a new decision arrived (for its velocity estimate).
+        ``q_ref`` (20,) [rad] and ``label`` are the latest decision (held between decisions;
+        the same array may be passed again, but not modified in place: a new decision is a new
+        array); ``new_decision`` marks the tick a new decision arrived (for its velocity
+        estimate). A NaN in ``q_ref`` is counted every tick it is passed and the last finite
+        reference is used instead.
+
+        Raises:
+            DataFormatError: ``label`` is not one of :data:`SUPPORT_LABELS`.
         """
         self.t = t
         fs = self.failsafe
-        if not np.isfinite(q_ref).all():
+        if new_decision or q_ref is not self._q_ref_seen:  # checked once per decision
+            self._q_ref_seen = q_ref
+            self._q_ref_finite = bool(np.isfinite(q_ref).all())
+            self._q_ref_new = True
+        if not self._q_ref_finite:
             fs.nan()
-            q_ref = self.q_ref_last
             new_decision = False
-        elif new_decision:
-            period = self.cfg.rates.decision_period_s
-            dq = (q_ref - self.q_ref_prev_decision) / period
-            self.ddq_ref = (dq - self.dq_ref) / period
-            self.dq_ref = dq
-            self.q_ref_prev_decision = np.array(q_ref, dtype=float)
-        self.q_ref_last = np.array(q_ref, dtype=float)
-        if label not in ("double", "left", "right"):
-            label = "double"
+        elif self._q_ref_new:
+            self._q_ref_new = False
+            q_ref = np.array(q_ref, dtype=float)
+            if new_decision:
+                period = self.cfg.rates.decision_period_s
+                dq = (q_ref - self.q_ref_prev_decision) / period
+                self.ddq_ref = (dq - self.dq_ref) / period
+                self.dq_ref = dq
+                self.q_ref_prev_decision = q_ref
+            self.q_ref_last = q_ref
+        q_ref = self.q_ref_last
+        if label not in SUPPORT_LABELS:
+            raise DataFormatError(f"unknown support label {label!r} at t = {t:.3f} s: expected "
+                                  f"one of {', '.join(SUPPORT_LABELS)}", field="support")
         self.q_smooth = self.smoother.update(q_ref, self.dq_ref, self.ddq_ref)
         self._update_ref_robot()
 

@@ -58,18 +58,19 @@ class FailSafe:
         """Check a candidate command; return ``(command to send, ok)``.
 
         ``q=None`` means the solve failed. A non-finite ``q`` counts as a NaN *and* a failure.
+        The command returned on success is :attr:`q_safe` itself (a new array each tick):
+        read it, do not modify it.
         """
-        ok = q is not None
-        if ok and not np.isfinite(q).all():
-            self.stats.nan_count += 1
-            ok = False
-        if ok and np.max(np.abs(q - self.q_safe)) > self.max_step:
-            ok = False
-        if ok:
-            self.q_safe = np.clip(q, self.lower, self.upper)
-            self.consecutive = 0
-            self._streak_counted = False
-            return self.q_safe.copy(), True
+        if q is not None:
+            # one pass: a NaN makes the step NaN (not <=), an inf makes it inf
+            step = float(np.abs(q - self.q_safe).max())
+            if step <= self.max_step:
+                self.q_safe = np.minimum(np.maximum(q, self.lower), self.upper)
+                self.consecutive = 0
+                self._streak_counted = False
+                return self.q_safe, True
+            if not np.isfinite(q).all():
+                self.stats.nan_count += 1
         self.stats.qp_failures += 1
         self.stats.held_ticks += 1
         self.consecutive += 1

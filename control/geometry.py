@@ -7,6 +7,7 @@ plain Python floats: several times faster than numpy at this size, which matters
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -17,9 +18,16 @@ def _cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Counter-clockwise convex hull (Andrew's monotone chain) of (N, 2) points [m]."""
-    pts = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
+    pts = hull_points(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist()))
+    return np.array(pts, dtype=float).reshape(-1, 2)
+
+
+def hull_points(points: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
+    """:func:`convex_hull` on plain ``(x, y)`` tuples [m]: the CCW hull, starting at the
+    lexicographically smallest point (duplicates removed)."""
+    pts = sorted(set(points))
     if len(pts) <= 2:
-        return np.array(pts, dtype=float).reshape(-1, 2)
+        return pts
     lower: list[tuple[float, float]] = []
     for p in pts:
         while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0:
@@ -30,7 +38,7 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
         while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0:
             upper.pop()
         upper.append(p)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
+    return lower[:-1] + upper[:-1]
 
 
 def signed_margin(point: np.ndarray, polygon: np.ndarray) -> float:

@@ -4,13 +4,17 @@
 :class:`~mimetic_control.controller.WholeBodyController` and the simulated humanoid:
 
 - every ``rates.decision_period_s`` the reference source is asked for ``(q_ref, support)``;
-  ``None`` (no decision ready: late), an exception, or -- with ``realtime_decisions`` -- a call
-  slower than the period (wall clock) means the last reference is reused (a late answer is
-  applied at the next decision tick);
+  ``None`` (no decision ready: late) or -- with ``realtime_decisions`` -- a call slower than
+  the period (wall clock) means the last reference is reused (a late answer is applied at the
+  next decision tick). A call that *raises* is counted (``decision_errors``, the first message
+  in ``first_decision_error``) and the last reference is reused; a support label other than
+  ``double``/``left``/``right`` raises :class:`~mimetic.errors.DataFormatError`;
 - every WBC tick the measured state is read (:mod:`mimetic_control.measurement`), the
   controller computes the joint targets, they go to the position servos (``ctrl``);
-- physics steps in between; robot self-contacts are counted after every physics step
-  (exactly: a contact list whose every contact is with the floor is skipped cheaply);
+- the physics substeps of a tick run in one ``mj_step(m, d, substeps)`` call (nothing is done
+  between them); after them the self-contacts of any two non-adjacent robot bodies are checked
+  on a metric-only model (:mod:`mimetic_control.self_contact`), once per WBC tick
+  (``self_contact_sample_hz`` in the metrics);
 - optional trunk pushes (:class:`Push`, force = impulse / duration, quantised to WBC ticks);
 - fall detection (trunk height / tilt) ends the run cleanly;
 - optional frame callback (video, viewer) at a chosen rate.
@@ -33,6 +37,7 @@ from mimetic_control.controller import WholeBodyController
 from mimetic_control.measurement import Measurement, MujocoSensors
 from mimetic_control.metrics import MetricsRecorder
 from mimetic_control.reference import ReferenceSource
+from mimetic_control.self_contact import SelfContactMonitor
 from mimetic_control.support import OTHER, PHASE_CODES
 from mimetic_robot import model as robot_model
 
@@ -106,12 +111,15 @@ def run_closed_loop(
     m.opt.timestep = cfg.physics_dt
     sensors = MujocoSensors(m)
     sensors.set_velocity_filter(cfg.balance.velocity_filter_hz, cfg.wbc_dt)
+    monitor = SelfContactMonitor(m, cfg.metrics.self_contact_tolerance_m)
     ctrl = WholeBodyController(cfg) if controller is None else controller
     if controller is not None:
         ctrl.reset()
     sched = ctrl.schedule
     trunk = sensors.root_body
     act = sensors.act_idx
+    act_all = bool(np.array_equal(act, np.arange(m.nu)))
+    act_sel = slice(0, m.nu) if act_all else act  # actuators in joint order: a slice
     n_ticks = int(round(duration * cfg.rates.wbc_hz))
     sub = cfg.substeps
     lo, hi = robot_model.joint_limits()
@@ -123,17 +131,21 @@ def run_closed_loop(
     q_ref, label = robot_model.STAND_POSE.copy(), "double"
     pending: tuple[np.ndarray, str] | None = None
     late = 0
+    errors = 0
+    first_error: str | None = None
     next_decision = 0.0
     next_frame = 0.0
     min_h = cfg.fall.min_trunk_height_m
-    max_tilt = np.radians(cfg.fall.max_tilt_deg)
+    cos_max_tilt = math.cos(math.radians(cfg.fall.max_tilt_deg))
     pushes = sorted(pushes, key=lambda p: p.time)
     log: list[np.ndarray] = []
     mj_step = mujoco.mj_step
-    self_contacts = sensors.self_contact_count
+    check_self = monitor.check
+    clock = time.perf_counter
+    cpu = time.thread_time
     wbc_dt = cfg.wbc_dt
     decision_period = cfg.rates.decision_period_s
-    wall0 = time.perf_counter()
+    wall0, cpu0 = clock(), cpu()
     sim_t = 0.0
     for k in range(n_ticks):
         t = k * wbc_dt
@@ -141,6 +153,7 @@ def run_closed_loop(
         meas.t = t
         if measurement_hook is not None:
             measurement_hook(meas)
+            meas.checked_finite = None  # the hook may have changed it
         # -- decision loop (30 ms)
         new_decision = False
         if t + 1e-9 >= next_decision:
@@ -149,23 +162,26 @@ def run_closed_loop(
                 q_ref, label = pending
                 pending = None
                 new_decision = True
-            t0 = time.perf_counter()
+            t0 = clock()
             try:
                 out = reference.reference(t)
-            except Exception:  # noqa: BLE001 - a failing decision must not stop control
+            except Exception as exc:  # noqa: BLE001 - counted and reported, control goes on
+                errors += 1
+                if first_error is None:
+                    first_error = f"t={t:.3f} s: {type(exc).__name__}: {exc}"
                 out = None
             if out is not None:
-                if realtime_decisions and time.perf_counter() - t0 > cfg.rates.decision_period_s:
+                if realtime_decisions and clock() - t0 > decision_period:
                     late += 1
                     pending = (np.asarray(out[0], dtype=float), str(out[1]))
                 else:
                     q_ref, label = np.asarray(out[0], dtype=float), str(out[1])
                     new_decision = True
         # -- WBC tick
-        t0 = time.perf_counter()
+        t0, c0 = clock(), cpu()
         q_cmd = ctrl.step(t, q_ref, label, meas, new_decision=new_decision)
-        solve_s = time.perf_counter() - t0
-        d.ctrl[act] = q_cmd
+        solve_s, solve_cpu = clock() - t0, cpu() - c0
+        d.ctrl[act_sel] = q_cmd
         if log_commands:
             log.append(q_cmd.copy())
         # -- pushes (without any, xfrc_applied stays zero)
@@ -176,30 +192,33 @@ def run_closed_loop(
                     f += p.force
             d.xfrc_applied[trunk, :3] = f
         # -- metrics
-        sides = sched.sides()
-        swing = OTHER[sched.stance] if sched.phase == "single" and sched.stance else None
-        rec.record(t, meas, sides, PHASE_CODES[sched.phase], swing, ctrl.q_smooth, q_cmd,
-                   d.actuator_force[act], solve_s)
-        # -- physics
-        for _ in range(sub):  # self-contacts counted after every physics step
-            mj_step(m, d)
-            if d.ncon:
-                n_self = self_contacts(d)
-                if n_self:
-                    rec.add_self_contacts(n_self)
+        phase = sched.phase
+        swing = OTHER[sched.stance] if phase == "single" and sched.stance else None
+        rec.record(t, meas, sched.sides(), PHASE_CODES[phase], swing, ctrl.q_smooth, q_cmd,
+                   d.actuator_force[act_sel], solve_s, solve_cpu)
+        # -- physics: the substeps in one call (no per-step work)
+        mj_step(m, d, sub)
+        # -- self-contacts of any two non-adjacent bodies, once per WBC tick
+        check_self(d.qpos)
         sim_t = (k + 1) * wbc_dt
         if frame_callback is not None and sim_t + 1e-9 >= next_frame:
             next_frame += 1.0 / frame_rate
             frame_callback(m, d)
         # -- fall detection (measured trunk)
-        tilt = math.acos(min(max(float(d.xmat[trunk, 8]), -1.0), 1.0))
-        if d.xpos[trunk, 2] < min_h or tilt > max_tilt or not np.isfinite(d.qpos).all():
+        if d.xpos[trunk, 2] < min_h or d.xmat[trunk, 8] < cos_max_tilt \
+                or not math.isfinite(d.qpos.sum()):
             rec.fell = True
             rec.fall_time = sim_t
             break
-    rec.wall_s = time.perf_counter() - wall0
+    rec.set_self_contacts(monitor.contacts, monitor.samples_with_contact, monitor.pairs)
     stats = ctrl.failsafe.finish()
     metrics = rec.summary(stats, sim_t)
+    rec.wall_s = clock() - wall0
+    rec.cpu_s = cpu() - cpu0
+    metrics["rtf"] = float(sim_t / rec.wall_s) if rec.wall_s > 0 else 0.0
+    metrics["self_contact_sample_hz"] = float(cfg.rates.wbc_hz)
+    metrics["decision_errors"] = errors
+    metrics["first_decision_error"] = first_error
     metrics["late_decisions"] = late
     metrics["aborted_lifts"] = sched.aborted_lifts
     metrics["emergency_landings"] = sched.emergency_landings

@@ -3,11 +3,14 @@
 :class:`MujocoSensors` precomputes every index once (joint qpos addresses, actuator ids, body
 and geom ids) and fills a :class:`Measurement` each control tick: trunk pose (the IMU + base
 estimate), joint encoders, whole-body CoM and its velocity, foot contact forces and the centre
-of pressure. Nothing here allocates the problem per tick beyond a few small arrays.
+of pressure (robot-floor contact forces, vectorised over the contact list). Nothing here
+allocates beyond a few small arrays per tick. Robot self-contacts are not measured here (see
+:mod:`mimetic_control.self_contact`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -31,12 +34,20 @@ class Measurement:
     foot_pos: dict[str, np.ndarray] = field(default_factory=dict)     # m (foot frame origin)
     foot_rot: dict[str, np.ndarray] = field(default_factory=dict)
     tilt: float = 0.0  # rad, angle between trunk z axis and world z
+    #: set by :meth:`MujocoSensors.read` (its sources were checked); None: check the fields
+    checked_finite: bool | None = None
 
     def finite(self) -> bool:
-        """True if every numeric field is finite (cop may be NaN when airborne)."""
-        return bool(np.isfinite(self.base_pos).all() and np.isfinite(self.base_quat).all()
-                    and np.isfinite(self.q).all() and np.isfinite(self.com).all()
-                    and np.isfinite(self.com_vel).all())
+        """True if every numeric field is finite (cop may be NaN when airborne). After
+        :meth:`MujocoSensors.read` the answer is the one it computed; whoever modifies the
+        fields afterwards sets :attr:`checked_finite` to None."""
+        if self.checked_finite is not None:
+            return self.checked_finite
+        # a sum is finite only if every term is (NaN and inf propagate; no overflow at robot
+        # scale)
+        return math.isfinite(float(self.base_pos.sum()) + float(self.base_quat.sum())
+                             + float(self.q.sum()) + float(self.com.sum())
+                             + float(self.com_vel.sum()))
 
 
 class MujocoSensors:
@@ -53,29 +64,26 @@ class MujocoSensors:
                                                                    robot_model.ROOT_JOINT)])
         self.foot_body = {s: mujoco.mj_name2id(model, obj.mjOBJ_BODY, f)
                           for s, f in robot_model.FOOT_FRAMES.items()}
-        robot_bodies = model.geom_bodyid != 0
-        self.robot_geom = robot_bodies.copy()
+        self._feet = (self.foot_body["left"], self.foot_body["right"])
+        qi = self.qpos_idx
+        contiguous = bool(np.array_equal(qi, np.arange(qi[0], qi[0] + len(qi))))
+        self._q_slice = slice(int(qi[0]), int(qi[0]) + len(qi)) if contiguous else None
+        self.robot_geom = model.geom_bodyid != 0
         # geoms of each foot (the sole) for contact forces
         self.foot_geoms = {s: set(np.flatnonzero(model.geom_bodyid == b).tolist())
                            for s, b in self.foot_body.items()}
-        # parent-child body pairs (excluded from self-contact counting)
-        self.parent = model.body_parentid.copy()
-        # self_pair[g1, g2]: both geoms on robot bodies that are not parent and child
-        b = model.geom_bodyid
-        robot = b != 0
-        pc = (self.parent[b][:, None] == b[None, :]) | (self.parent[b][None, :] == b[:, None])
-        self.self_pair = robot[:, None] & robot[None, :] & ~pc
-        self._force = np.zeros(6)
         # per geom: 0 = left foot, 1 = right foot, -1 = other; on the world body
         self.geom_side = np.full(model.ngeom, -1, dtype=np.int8)
         for i, sd in enumerate(("left", "right")):
             self.geom_side[sorted(self.foot_geoms[sd])] = i
         self.world_geom = model.geom_bodyid == 0
         self.elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-        self._edges4 = np.arange(4)
-        # fast exact test for self-contacts: with the world's only geom at index 0 (the
-        # floor), a contact list whose every pair holds exactly one zero has none
-        self._floor_only = bool(np.flatnonzero(self.world_geom).tolist() == [0])
+        self._side1 = (self.geom_side + 1).astype(np.intp)  # 0 other, 1 left, 2 right
+        # fast path of the contact forces: pyramidal cones, condim 3 everywhere, the world's
+        # only geom is geom 0 (the floor)
+        self._fast = (not self.elliptic and bool((model.geom_condim == 3).all())
+                      and bool((model.pair_dim == 3).all())
+                      and np.flatnonzero(self.world_geom).tolist() == [0])
         self.lower, self.upper = robot_model.joint_limits()
         self.torque_limit = robot_model.torque_limits()
         self._prev_com: np.ndarray | None = None
@@ -92,81 +100,80 @@ class MujocoSensors:
         self._prev_com = None
 
     def read(self, d: mujoco.MjData, out: Measurement) -> Measurement:
-        """Fill ``out`` from ``d`` (after mj_step / mj_forward) and return it."""
+        """Fill ``out`` from ``d`` (after mj_step / mj_forward) and return it.
+
+        Every field gets a fresh array (a caller may keep or modify the previous ones)."""
         out.t = float(d.time)
+        qpos = d.qpos
         r = self.root_qpos
-        out.base_pos = d.qpos[r:r + 3].copy()
-        out.base_quat = d.qpos[r + 3:r + 7].copy()
-        out.base_rot = d.xmat[self.root_body].reshape(3, 3).copy()
-        out.tilt = float(np.arccos(min(max(float(out.base_rot[2, 2]), -1.0), 1.0)))
-        out.q = d.qpos[self.qpos_idx].copy()
+        out.base_pos = qpos[r:r + 3].copy()
+        out.base_quat = qpos[r + 3:r + 7].copy()
+        rot = d.xmat[self.root_body].reshape(3, 3).copy()
+        out.base_rot = rot
+        out.tilt = math.acos(min(max(float(rot[2, 2]), -1.0), 1.0))
+        q_sl = self._q_slice
+        out.q = qpos[q_sl].copy() if q_sl is not None else qpos[self.qpos_idx]
         com = d.subtree_com[self.root_body].copy()
-        if self._prev_com is None or not np.isfinite(out.com_vel).all():
+        prev = self._prev_com
+        if prev is None or not np.isfinite(out.com_vel).all():
             out.com_vel = np.zeros(3)
         else:
-            raw = (com - self._prev_com) / self._dt
-            out.com_vel = out.com_vel + self._vel_alpha * (raw - out.com_vel)
-        self._prev_com = com.copy()
-        out.com = com
-        # contact forces of the feet with the floor -> CoP (normal force of each contact as
-        # mj_contactForce computes it: the sum of its pyramid edges' forces, or the first
-        # elliptic component; summed in contact order, so the result is the same)
-        fz_tot = 0.0
-        px = py = 0.0
-        fl = fr = 0.0
-        n = d.ncon
-        if n:
-            con = d.contact
-            g = con.geom[:n]
-            adr = con.efc_address[:n]
-            dim = con.dim[:n]
-            side = self.geom_side[g].tolist()    # (n, 2): 0 left foot, 1 right, -1 other
-            ground = self.world_geom[g].tolist()  # (n, 2): geom on the world body
-            efc = d.efc_force
-            pos = con.pos[:n, :2].tolist()
-            pyr3 = None  # the usual case: pyramidal cones, condim 3 -> 4 edges per contact
-            if not self.elliptic and (dim == 3).all() and (adr >= 0).all():
-                pyr3 = efc[adr[:, None] + self._edges4].tolist()
-            for i, (a, k) in enumerate(zip(adr.tolist(), dim.tolist(), strict=True)):
-                g0, g1 = ground[i]
-                if g0 == g1:
-                    continue  # robot-robot or world-world
-                if pyr3 is not None:
-                    fn = 0.0
-                    for v in pyr3[i]:
-                        fn += v
-                elif a < 0:
-                    continue  # not in the constraint set: zero force
-                elif self.elliptic or k == 1:
-                    fn = float(efc[a])
-                else:
-                    fn = 0.0
-                    for v in efc[a:a + 2 * (k - 1)].tolist():
-                        fn += v
-                if fn <= 0.0:
-                    continue
-                sd = side[i][1] if g0 else side[i][0]
-                if sd == 0:
-                    fl += fn
-                elif sd == 1:
-                    fr += fn
-                x, y = pos[i]
-                fz_tot += fn
-                px += fn * x
-                py += fn * y
-        out.foot_force = {"left": fl, "right": fr}
-        out.cop = np.array([px / fz_tot, py / fz_tot]) if fz_tot > 1e-6 else np.full(2, np.nan)
-        out.foot_pos = {s: d.xpos[b].copy() for s, b in self.foot_body.items()}
-        out.foot_rot = {s: d.xmat[b].reshape(3, 3).copy() for s, b in self.foot_body.items()}
+            out.com_vel = out.com_vel + self._vel_alpha * ((com - prev) / self._dt - out.com_vel)
+        self._prev_com = com
+        out.com = com.copy()
+        out.checked_finite = math.isfinite(float(qpos.sum()) + float(com.sum())
+                                           + float(out.com_vel.sum()))
+        self._contact_forces(d, out)
+        xpos = d.xpos
+        xmat = d.xmat
+        lb, rb = self._feet
+        out.foot_pos = {"left": xpos[lb].copy(), "right": xpos[rb].copy()}
+        out.foot_rot = {"left": xmat[lb].reshape(3, 3).copy(),
+                        "right": xmat[rb].reshape(3, 3).copy()}
         return out
 
-    def self_contact_count(self, d: mujoco.MjData) -> int:
-        """Robot-robot contacts (penetrating, dist <= 0) right now, parent-child excluded."""
+    def _contact_forces(self, d: mujoco.MjData, out: Measurement) -> None:
+        """Foot normal forces and the CoP from the robot-floor contacts.
+
+        The normal force of a contact is what mj_contactForce computes: the sum of its pyramid
+        edges' forces (pyramidal cone), or the first component (elliptic cone, condim 1)."""
         n = d.ncon
         if n == 0:
-            return 0
-        c = d.contact
-        g = c.geom[:n]
-        if self._floor_only and np.count_nonzero(g) == n:
-            return 0  # every contact is with the floor
-        return int(np.count_nonzero(self.self_pair[g[:, 0], g[:, 1]] & (c.dist[:n] <= 0.0)))
+            out.foot_force = {"left": 0.0, "right": 0.0}
+            out.cop = np.full(2, np.nan)
+            return
+        con = d.contact
+        g = con.geom[:n]
+        adr = con.efc_address[:n]
+        a0 = int(adr[0])
+        if self._fast and a0 >= 0 and int(adr[-1]) == a0 + 4 * (n - 1) and not g[:, 0].any():
+            # the usual case: every contact foot/robot geom vs the floor (geom 0), pyramidal
+            # condim 3 (4 edges each), all in the constraint set, consecutive rows
+            fn = d.efc_force[a0:a0 + 4 * n].reshape(n, 4).sum(axis=1)
+            side = self._side1[g[:, 1]]
+        else:
+            fn, side = self._general_forces(d, n)
+        by_side = np.bincount(side, weights=fn, minlength=3)  # other, left, right
+        out.foot_force = {"left": float(by_side[1]), "right": float(by_side[2])}
+        fz = float(by_side.sum())
+        if fz > 1e-6:
+            out.cop = fn @ con.pos[:n, :2] / fz
+        else:
+            out.cop = np.full(2, np.nan)
+
+    def _general_forces(self, d: mujoco.MjData, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Normal force (n,) [N] of each robot-floor contact (0 for any other contact) and
+        its foot (n,) (0 other, 1 left, 2 right), for any cone and condim."""
+        con = d.contact
+        g = con.geom[:n]
+        adr = con.efc_address[:n].tolist()
+        dim = con.dim[:n].tolist()
+        efc = d.efc_force
+        fn = np.zeros(n)
+        for i, (a, k) in enumerate(zip(adr, dim, strict=True)):
+            if a >= 0:
+                fn[i] = efc[a] if (self.elliptic or k == 1) else efc[a:a + 2 * (k - 1)].sum()
+        ground = self.world_geom[g]
+        fn = np.where((ground[:, 0] != ground[:, 1]) & (fn > 0.0), fn, 0.0)
+        side = np.where(ground[:, 0], self._side1[g[:, 1]], self._side1[g[:, 0]])
+        return fn, side

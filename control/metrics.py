@@ -1,11 +1,16 @@
 """Stability metrics of a closed-loop run: preallocated per-tick traces + a JSON summary.
 
-Recorded at every WBC tick (100 Hz by default) except the self-contact counter, which the loop
-feeds after every physics step. metrics.json keys (units in the name or below):
+Recorded at every WBC tick (100 Hz by default); the margins and counts are computed from the
+traces at the end, vectorised (:meth:`MetricsRecorder.finalize`). metrics.json keys (units in
+the name or below):
 
 - ``fell`` (bool), ``fall_time_s``;
-- ``self_contacts``: robot-robot contacts (penetrating, parent-child excluded) summed over
-  physics steps; ``self_contact_steps``: physics steps with at least one;
+- ``self_contacts``: robot-robot contacts between any two bodies that are not parent and child
+  (all pairs, not only those the physics or the QP know: :mod:`mimetic_control.self_contact`),
+  a pair counting when closer than ``metrics.self_contact_tolerance_m``; sampled once per WBC
+  tick (``self_contact_sample_hz``), summed over samples and pairs; ``self_contact_steps``:
+  samples (WBC ticks) with at least one; ``self_contact_pairs``: samples per pair
+  ``"geomA|geomB"`` (geom names sorted);
 - ``joint_limit_violations``: (tick, joint) samples of the measured joints beyond their limits
   by more than ``metrics.joint_limit_tolerance_rad``;
 - ``nan_count``, ``qp_failures``, ``qp_failures_unrecovered``, ``resyncs`` (fail-safe);
@@ -21,8 +26,13 @@ feeds after every physics step. metrics.json keys (units in the name or below):
 - ``tracking_rmse_rad``: measured joints vs the smoothed reference (all 20 joints);
 - ``max_jerk`` [rad/s^3]: of the command sent to the servos; ``max_ref_jerk``: of the smoothed
   reference;
-- ``wbc_solve_ms`` {median, p99}: wall time of one controller tick (smoothing + QP + checks);
-  ``rtf``: simulated time / wall time of the whole loop.
+- ``wbc_solve_ms`` {median, p99, cpu_median, cpu_p99}: wall time of one controller tick
+  (smoothing + support logic + balance + QP + checks), and its thread CPU time (preemption by
+  other processes excluded); ``rtf``: simulated time / wall time of the whole loop (metrics
+  summary included).
+
+The loop adds ``decision_errors``, ``first_decision_error``, ``late_decisions``,
+``aborted_lifts``, ``emergency_landings``, ``smoother_errors``, ``self_contact_sample_hz``.
 """
 
 from __future__ import annotations
@@ -32,13 +42,63 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mimetic_control.geometry import convex_hull, foot_corners, signed_margin
 
 N_J = 20
 
 
+def support_margins(point: np.ndarray, feet: np.ndarray, mask: np.ndarray,
+                    foot_half: tuple[float, float], chunk: int = 2048) -> np.ndarray:
+    """Signed margins (K,) [m] of ground points ``point`` (K, 2) in the convex hull of the
+    soles selected per row by ``mask`` (K, 2) bool (left, right), the soles at ``feet``
+    (K, 2, 3): x, y [m], yaw [rad] per foot. Positive inside: the distance to the nearest edge
+    line; negative outside: minus the distance to the polygon (as
+    :func:`mimetic_control.geometry.signed_margin` of the hull).
+
+    Vectorised with support functions: for a convex polygon P and any unit n,
+    ``h(n) - n.x`` (``h(n) = max_p n.p``) bounds the signed margin from above, with equality
+    for the nearest edge's normal (inside) or the direction from the nearest point (outside).
+    The hull's edge normals are among the normals of all corner pairs, the nearest point is on
+    an edge or a corner: the minimum over those candidates is exact.
+    """
+    k_all = len(point)
+    out = np.empty(k_all)
+    hl, hw = foot_half
+    local = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])  # CCW as foot_corners
+    ii, jj = np.triu_indices(8, 1)
+    for a in range(0, k_all, chunk):
+        sl = slice(a, min(a + chunk, k_all))
+        f = feet[sl]
+        c, s_ = np.cos(f[..., 2]), np.sin(f[..., 2])                       # (K, 2)
+        cx = f[..., 0, None] + c[..., None] * local[:, 0] - s_[..., None] * local[:, 1]
+        cy = f[..., 1, None] + s_[..., None] * local[:, 0] + c[..., None] * local[:, 1]
+        pts = np.stack([cx, cy], axis=-1).reshape(-1, 8, 2)                # (K, 8, 2)
+        used = np.repeat(mask[sl], 4, axis=1)                               # (K, 8)
+        x = point[sl]
+        e = pts[:, jj] - pts[:, ii]                                        # (K, 28, 2)
+        ln = np.hypot(e[..., 0], e[..., 1])
+        ok = ln > 1e-12
+        nrm = np.stack([-e[..., 1], e[..., 0]], axis=-1) / np.where(ok, ln, 1.0)[..., None]
+        v = x[:, None, :] - pts                                            # (K, 8, 2)
+        lv = np.hypot(v[..., 0], v[..., 1])
+        okv = used & (lv > 1e-12)
+        nv = v / np.where(lv > 1e-12, lv, 1.0)[..., None]
+        cand = np.concatenate([nrm, -nrm, nv], axis=1)                      # (K, 64, 2)
+        valid = np.concatenate([ok, ok, okv], axis=1)
+        proj = cand @ pts.transpose(0, 2, 1)                               # (K, 64, 8)
+        h = np.where(used[:, None, :], proj, -np.inf).max(axis=2)
+        val = h - (cand @ x[:, :, None])[..., 0]
+        val = np.where(valid, val, np.inf).min(axis=1)
+        inside_pt = ~okv.any(axis=1) & used.any(axis=1)  # the point is on a corner
+        out[sl] = np.where(inside_pt, 0.0, val)
+    return out
+
+
 class MetricsRecorder:
-    """Preallocated traces for ``n_ticks`` WBC ticks."""
+    """Preallocated traces for ``n_ticks`` WBC ticks.
+
+    :meth:`record` only copies the tick's numbers into the traces; the support-polygon margins,
+    the joint-limit and torque counts are computed vectorised at the end
+    (:meth:`finalize`, called by :meth:`summary` and :meth:`plot`)."""
 
     def __init__(self, n_ticks: int, dt: float, lower: np.ndarray, upper: np.ndarray,
                  torque_limit: np.ndarray, *, joint_tol: float, sat_frac: float,
@@ -51,76 +111,102 @@ class MetricsRecorder:
         self.foot_half = foot_half
         z = np.zeros
         self.t = z(n_ticks)
+        self.com_xy = z((n_ticks, 2))
+        self.cop_xy = z((n_ticks, 2))
+        self.feet = z((n_ticks, 2, 3))           # x, y, yaw of the left and right foot
+        self.support = z((n_ticks, 2), dtype=bool)  # feet the controller treats as support
+        self.force = z((n_ticks, 2))             # normal force of each foot [N]
         self.com_margin = z(n_ticks)
         self.cop_margin = np.full(n_ticks, np.nan)
         self.tilt = z(n_ticks)
         self.phase = z(n_ticks, dtype=np.int8)
         self.track_err = z(n_ticks)
         self.swing_h = np.full(n_ticks, np.nan)
+        self.q_meas = z((n_ticks, N_J))
+        self.torque = z((n_ticks, N_J))
         self.q_cmd = z((n_ticks, N_J))
         self.q_ref = z((n_ticks, N_J))
         self.solve_s = z(n_ticks)
+        self.solve_cpu_s = z(n_ticks)
         self.limit_viol = 0
         self.sat_count = 0
         self.self_contacts = 0
         self.self_contact_steps = 0
+        self.self_contact_pairs: dict[str, int] = {}
         self.fell = False
         self.fall_time: float | None = None
-        self.wall_s = 0.0
+        self.wall_s = 0.0  # wall time [s] of the loop and this summary (set by the loop)
+        self.cpu_s = 0.0   # the same in thread CPU time [s]
         self.extra: dict[str, Any] = {}
-
-    def polygon(self, sides: tuple[str, ...], foot_pos: dict, foot_rot: dict) -> np.ndarray:
-        """Support polygon (CCW) of the given feet at their measured poses."""
-        pts = []
-        for s in sides:
-            R = foot_rot[s]
-            yaw = float(np.arctan2(R[1, 0], R[0, 0]))
-            pts.append(foot_corners(foot_pos[s][:2], yaw, *self.foot_half))
-        if len(pts) == 1:
-            return pts[0]  # one sole: its corners are already its CCW hull
-        return convex_hull(np.vstack(pts))
+        self._final = -1
 
     def record(self, t: float, meas: Any, sides: tuple[str, ...], phase_code: int,
                swing_side: str | None, q_smooth: np.ndarray, q_cmd: np.ndarray,
-               torque: np.ndarray, solve_s: float) -> None:
-        """Record one tick (``meas``: a :class:`~mimetic_control.measurement.Measurement`)."""
+               torque: np.ndarray, solve_s: float, solve_cpu_s: float = 0.0) -> None:
+        """Record one tick (``meas``: a :class:`~mimetic_control.measurement.Measurement`;
+        ``solve_s`` / ``solve_cpu_s``: wall / thread CPU time [s] of the controller tick)."""
         k = self.n
         if k >= len(self.t):
             return
         self.t[k] = t
-        poly = self.polygon(sides, meas.foot_pos, meas.foot_rot)
-        self.com_margin[k] = signed_margin(meas.com[:2], poly)
-        cop = meas.cop
-        if math.isfinite(cop[0]) and math.isfinite(cop[1]):
-            # the CoP against the soles actually touching the floor (a swing foot touching
-            # down during the landing phase is then part of the polygon)
-            ff = meas.foot_force
-            touching = tuple(s for s in ("left", "right") if ff.get(s, 0.0) > 1.0)
-            cpoly = poly if not touching or touching == sides else self.polygon(
-                touching, meas.foot_pos, meas.foot_rot)
-            self.cop_margin[k] = signed_margin(meas.cop, cpoly)
+        self.com_xy[k] = meas.com[:2]
+        self.cop_xy[k] = meas.cop
+        fp, fr = meas.foot_pos, meas.foot_rot
+        pl, pr, rl, rr = fp["left"], fp["right"], fr["left"], fr["right"]
+        self.feet[k] = ((pl[0], pl[1], math.atan2(rl[1, 0], rl[0, 0])),
+                        (pr[0], pr[1], math.atan2(rr[1, 0], rr[0, 0])))
+        self.support[k] = ("left" in sides, "right" in sides)
+        ff = meas.foot_force
+        self.force[k] = (ff.get("left", 0.0), ff.get("right", 0.0))
         self.tilt[k] = meas.tilt
         self.phase[k] = phase_code
-        e = meas.q - q_smooth
-        self.track_err[k] = math.sqrt(float(np.add.reduce(e * e)) / e.size)  # RMS
         if swing_side is not None:
-            self.swing_h[k] = float(meas.foot_pos[swing_side][2])
+            self.swing_h[k] = fp[swing_side][2]
+        self.q_meas[k] = meas.q
+        self.torque[k] = torque
         self.q_cmd[k] = q_cmd
         self.q_ref[k] = q_smooth
         self.solve_s[k] = solve_s
-        q = meas.q
-        self.limit_viol += int(np.count_nonzero((q < self.lower) | (q > self.upper)))
-        self.sat_count += int(np.count_nonzero(np.abs(torque) >= self.sat))
+        self.solve_cpu_s[k] = solve_cpu_s
         self.n = k + 1
 
-    def add_self_contacts(self, count: int) -> None:
-        """Add the robot-robot contacts of one physics step."""
-        if count:
-            self.self_contacts += count
-            self.self_contact_steps += 1
+    def set_self_contacts(self, contacts: int, samples: int, pairs: dict[str, int]) -> None:
+        """The run's self-contacts (:class:`~mimetic_control.self_contact.SelfContactMonitor`):
+        pair-samples in contact, samples with any, and samples per pair ``"geomA|geomB"``."""
+        self.self_contacts = int(contacts)
+        self.self_contact_steps = int(samples)
+        self.self_contact_pairs = dict(pairs)
+
+    def finalize(self) -> None:
+        """Margins, tracking errors and counts of the recorded ticks (vectorised)."""
+        if self._final == self.n:
+            return
+        self._final = n = self.n
+        if n == 0:
+            return
+        sl = slice(0, n)
+        sup = self.support[sl]
+        self.com_margin[sl] = support_margins(self.com_xy[sl], self.feet[sl], sup,
+                                              self.foot_half)
+        # the CoP against the soles actually touching the floor (normal force > 1 N; a swing
+        # foot touching down during the landing phase is then part of the polygon)
+        cop = self.cop_xy[sl]
+        fin = np.isfinite(cop).all(axis=1)
+        touch = self.force[sl] > 1.0
+        use = np.where((touch.any(axis=1) & (touch != sup).any(axis=1))[:, None], touch, sup)
+        cm = np.full(n, np.nan)
+        if fin.any():
+            cm[fin] = support_margins(cop[fin], self.feet[sl][fin], use[fin], self.foot_half)
+        self.cop_margin[sl] = cm
+        e = self.q_meas[sl] - self.q_ref[sl]
+        self.track_err[sl] = np.sqrt(np.mean(e * e, axis=1))  # RMS over the joints
+        q = self.q_meas[sl]
+        self.limit_viol = int(np.count_nonzero((q < self.lower) | (q > self.upper)))
+        self.sat_count = int(np.count_nonzero(np.abs(self.torque[sl]) >= self.sat))
 
     def summary(self, stats: Any, sim_time: float) -> dict[str, Any]:
         """The metrics.json dictionary (finite numbers; NaN-free by construction)."""
+        self.finalize()
         n = max(self.n, 1)
         sl = slice(0, self.n)
         single = self.phase[sl] == 2
@@ -147,12 +233,14 @@ class MetricsRecorder:
         cop = self.cop_margin[sl]
         cop = cop[np.isfinite(cop)]
         solve_ms = self.solve_s[sl] * 1e3
+        cpu_ms = self.solve_cpu_s[sl] * 1e3
         out = {
             "fell": bool(self.fell),
             "fall_time_s": None if self.fall_time is None else float(self.fall_time),
             "sim_time_s": float(sim_time),
             "self_contacts": int(self.self_contacts),
             "self_contact_steps": int(self.self_contact_steps),
+            "self_contact_pairs": dict(sorted(self.self_contact_pairs.items())),
             "joint_limit_violations": int(self.limit_viol),
             "nan_count": int(stats.nan_count),
             "qp_failures": int(stats.qp_failures),
@@ -172,6 +260,8 @@ class MetricsRecorder:
             "wbc_solve_ms": {
                 "median": float(np.median(solve_ms)) if self.n else 0.0,
                 "p99": float(np.percentile(solve_ms, 99)) if self.n else 0.0,
+                "cpu_median": float(np.median(cpu_ms)) if self.n else 0.0,
+                "cpu_p99": float(np.percentile(cpu_ms, 99)) if self.n else 0.0,
             },
             "rtf": float(sim_time / self.wall_s) if self.wall_s > 0 else 0.0,
         }
@@ -181,6 +271,8 @@ class MetricsRecorder:
     def plot(self, path: str | Path) -> None:
         """PNG of CoM/CoP margin, tilt, support phase and tracking error over time."""
         import matplotlib
+
+        self.finalize()
 
         matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt

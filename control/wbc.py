@@ -6,7 +6,8 @@ Problem (placo ``KinematicsSolver`` on the ``HumanoidRobot``, dt = WBC period):
   constraint with ``support.com_margin_m`` (both soles' hull in double support, the stance sole
   in single support), joint limits (shrunk by ``limits.joint_margin_rad``), velocity limits
   (``limits.velocity_scale`` x the model's), self-collision avoidance over
-  ``mimetic_robot.model.SELF_COLLISION_PAIRS`` (margin, trigger);
+  ``mimetic_robot.model.SELF_COLLISION_PAIRS`` + ``QP_EXTRA_PAIRS`` (arms vs legs) (margin,
+  trigger);
 - soft: CoM task (x, y) toward the balance target, trunk orientation task, swing-foot frame task
   (single support and landing), posture (joints task, grouped by per-joint weight) toward the
   smoothed reference, a small regularisation.
@@ -18,12 +19,14 @@ measured-state feedback in :mod:`mimetic_control.balance`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 import placo
 from mimetic_control.config import ControllerConfig
-from mimetic_control.geometry import convex_hull, foot_corners
+from mimetic_control.geometry import hull_points
 from mimetic_robot import model as robot_model
 
 SIDES = ("left", "right")
@@ -48,6 +51,16 @@ class WBCProblem:
     foot_priority: dict[str, str] = field(default_factory=lambda: {"left": "hard",
                                                                     "right": "hard"})
     _polygons: dict[tuple, np.ndarray] = field(default_factory=dict, repr=False)
+    _posture_last: list[float] | None = field(default=None, repr=False)
+    _groups: list[tuple] | None = field(default=None, repr=False)
+
+    def _posture_groups(self) -> list[tuple]:
+        """(task, joint indices or None for all joints in order, joint names) per group."""
+        if self._groups is None:
+            names = robot_model.JOINT_NAMES
+            self._groups = [(jt, None if list(idx) == list(range(len(names))) else idx,
+                             tuple(names[i] for i in idx)) for jt, idx in self.posture]
+        return self._groups
 
     # -- helpers -------------------------------------------------------------------------
     def joints(self) -> np.ndarray:
@@ -71,11 +84,15 @@ class WBCProblem:
         hit = self._polygons.get(key)
         if hit is not None:
             return hit
-        pts = []
-        for T in Ts:
-            yaw = float(np.arctan2(T[1, 0], T[0, 0]))
-            pts.append(foot_corners(T[:2, 3], yaw, *self.foot_half))
-        poly = convex_hull(np.vstack(pts))
+        hl, hw = self.foot_half
+        pts: list[tuple[float, float]] = []
+        for T in Ts:  # the corners as foot_corners computes them, in plain floats
+            yaw = math.atan2(T[1, 0], T[0, 0])
+            c, sn = math.cos(yaw), math.sin(yaw)
+            cx, cy = float(T[0, 3]), float(T[1, 3])
+            pts.extend((cx + c * lx - sn * ly, cy + sn * lx + c * ly)
+                       for lx, ly in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)))
+        poly = np.array(hull_points(pts), dtype=float)
         poly.flags.writeable = False
         if len(self._polygons) >= 64:
             self._polygons.clear()
@@ -110,6 +127,12 @@ def build_wbc(cfg: ControllerConfig, *, self_collision: bool | None = None,
     """
     use_sc = cfg.self_collision.enabled if self_collision is None else self_collision
     robot = robot_model.load_placo(collision_pairs=use_sc) if robot is None else robot
+    if use_sc:  # arms against legs as well (not MJCF pairs: the physics does not collide them)
+        cm = robot.collision_model
+        have = {(p.first, p.second) for p in cm.collisionPairs}
+        for i, j in robot_model.placo_collision_pairs(robot, robot_model.QP_EXTRA_PAIRS):
+            if (i, j) not in have and (j, i) not in have:
+                cm.addCollisionPair(pin.CollisionPair(i, j))
     _apply_limits(robot, cfg)
     robot.update_kinematics()
     solver = placo.KinematicsSolver(robot)
@@ -166,11 +189,14 @@ def build_wbc(cfg: ControllerConfig, *, self_collision: bool | None = None,
 
 
 def set_posture(prob: WBCProblem, q_ref: np.ndarray) -> None:
-    """Posture task targets from the (smoothed) reference (20,) [rad]."""
-    names = robot_model.JOINT_NAMES
+    """Posture task targets from the (smoothed) reference (20,) [rad] (skipped when they are
+    the targets already set)."""
     q = np.asarray(q_ref, dtype=float).tolist()
-    for jt, idx in prob.posture:
-        jt.set_joints({names[i]: q[i] for i in idx})
+    if q == prob._posture_last:
+        return
+    prob._posture_last = q
+    for jt, idx, names in prob._posture_groups():
+        jt.set_joints(dict(zip(names, q if idx is None else [q[i] for i in idx], strict=True)))
 
 
 def solve_wbc(prob: WBCProblem) -> np.ndarray:

@@ -34,7 +34,13 @@ Self-collision (design): robot collision geoms have ``contype=2 conaffinity=1`` 
 through the bit masks. Robot-robot contacts are generated only for the explicit
 ``<contact><pair>`` list of the XML, which is :data:`SELF_COLLISION_PAIRS` (read from the XML), so
 :func:`self_contacts` counts exactly the self-collisions of listed pairs. No listed pair touches at
-:data:`STAND_POSE`. placo gets the same list as its collision pairs in :func:`load_placo`.
+:data:`STAND_POSE`. placo gets the same list as its collision pairs in :func:`load_placo`; the
+whole-body QP adds :data:`QP_EXTRA_PAIRS` (arms against legs, reachable only with a raised leg),
+which the physics does not collide. The closed loop's self-contact metric sees every pair of
+non-adjacent bodies (:mod:`mimetic_control.self_contact`). The thigh capsules start 30 mm below
+the hip pitch axis and the pelvis capsule (radius 25 mm) lies at the trunk frame's origin, so that
+no thigh meets the pelvis anywhere inside the hip joint limits (closest 1.2 mm; the kicks reach a
+hip pitch of -1.9 rad).
 """
 
 from __future__ import annotations
@@ -84,7 +90,7 @@ __all__ = [
     "base_from_mujoco_qpos", "load_mujoco", "robot_geom_ids", "self_contacts", "stand_height",
     # placo
     "placo_q_indices", "placo_v_indices", "mujoco_qpos_to_placo_q", "placo_q_to_mujoco_qpos",
-    "placo_collision_pairs", "load_placo",
+    "placo_collision_pairs", "load_placo", "QP_EXTRA_PAIRS",
 ]  # fmt: skip
 
 
@@ -229,15 +235,29 @@ def placo_q_to_mujoco_qpos(
     return make_mujoco_qpos(model, q[placo_q_indices(robot)], q[0:3], quat)
 
 
-def placo_collision_pairs(robot: placo.RobotWrapper) -> list[tuple[int, int]]:
-    """SELF_COLLISION_PAIRS as indices into ``robot.collision_model.geometryObjects``.
+_ARM_GEOMS = ("l_fist", "l_forearm", "r_fist", "r_forearm")
+_LEG_GEOMS = ("l_thigh", "l_shank", "l_sole", "r_thigh", "r_shank", "r_sole")
+QP_EXTRA_PAIRS: tuple[tuple[str, str], ...] = tuple(
+    (a, b) for a in _ARM_GEOMS for b in _LEG_GEOMS
+    if (a, b) not in SELF_COLLISION_PAIRS and (b, a) not in SELF_COLLISION_PAIRS)
+"""Self-collision pairs the whole-body QP guards beyond :data:`SELF_COLLISION_PAIRS`: every
+forearm and fist against every thigh, shank and sole not already listed (a fist can reach a
+shank or a sole when the leg is raised; found by sampling the joint limits). They are not MJCF
+``<pair>`` s: the physics does not collide them (the self-contact metric sees them)."""
+
+
+def placo_collision_pairs(robot: placo.RobotWrapper,
+                          pairs: tuple[tuple[str, str], ...] = SELF_COLLISION_PAIRS,
+                          ) -> list[tuple[int, int]]:
+    """``pairs`` (MJCF geom names; default SELF_COLLISION_PAIRS) as indices into
+    ``robot.collision_model.geometryObjects``.
 
     pinocchio names the collision objects ``<body>_<k>`` (k-th collision geom of the body in
     MJCF order), not by geom name; the map is rebuilt here from the MJCF."""
     index = _placo_geom_names()
     names = [g.name for g in robot.collision_model.geometryObjects]
     out = []
-    for a, b in SELF_COLLISION_PAIRS:
+    for a, b in pairs:
         try:
             out.append((names.index(index[a]), names.index(index[b])))
         except (KeyError, ValueError) as exc:

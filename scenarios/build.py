@@ -8,13 +8,16 @@ from typing import Any
 import numpy as np
 from mimetic_control.config import ControllerConfig, load_config
 from mimetic_control.loop import Push
+from mimetic_control.probe import ProbeReference
 from mimetic_control.reference import ConstantReference, ReferenceSource, Segment, SegmentReference
 from mimetic_robot import model as robot_model
 from mimetic_robot import motions
 from mimetic_scenarios.imitation import ImitationConfig, open_imitation
-from mimetic_scenarios.schema import ReferenceSpec, ScenarioSpec
+from mimetic_scenarios.schema import ImitateStreamSpec, ReferenceSpec, ScenarioSpec
 
+from mimetic.config import check_option
 from mimetic.errors import ConfigError
+from mimetic.stream.source import DEFAULT_CONNECT_S, parse_udp_source
 
 
 def _demo_segment(spec: ReferenceSpec, name: str, rng: np.random.Generator, start: float,
@@ -43,10 +46,14 @@ def make_reference(spec: ReferenceSpec, seed: int) -> ReferenceSource:
     - ``repeat``: random demonstrations of the listed patterns back to back, a guard-pose hold
       of ``gap_s`` (uniform) between them;
     - ``switch_storm``: a new random pattern every ``switch_interval_s`` (uniform) seconds,
-      cutting the running demonstration mid-way.
+      cutting the running demonstration mid-way;
+    - ``probe``: the self-collision probe (:class:`mimetic_control.probe.ProbeReference`, fixed
+      poses driving the limbs into each other; ``seed`` unused).
     """
     if spec.kind == "stand":
         return ConstantReference(robot_model.STAND_POSE)
+    if spec.kind == "probe":
+        return ProbeReference()
     rng = np.random.default_rng(seed)
     patterns = list(spec.patterns)
     state = {"gap_next": False}
@@ -70,17 +77,22 @@ def make_reference(spec: ReferenceSpec, seed: int) -> ReferenceSource:
     return SegmentReference(fn, robot_model.STAND_POSE)
 
 
-def make_imitation(spec: ScenarioSpec, seed: int, *, source: str | None = None) -> Any:
+def make_imitation(spec: ScenarioSpec, seed: int, *, source: str | None = None,
+                   connect_s: float | None = None) -> Any:
     """The ``imitate`` reference of a scenario (an ``ImitationSession``).
 
     Args:
         spec: a scenario whose reference kind is ``imitate``.
         seed: seeds the robot's training demonstrations and the performed patterns.
         source: overrides the YAML's person: a motion file (absolute or relative to
-            ``$MIMETIC_DATA``) or ``udp:PORT`` for the live stream on 127.0.0.1:PORT.
+            ``$MIMETIC_DATA``) or ``udp:[HOST:]PORT`` for the live stream (127.0.0.1 by
+            default; another host needs a stream key, :mod:`mimetic.stream.auth`).
+        connect_s: stream only: overrides ``imitate.stream.connect_s`` (``--connect-s``;
+            default the YAML's, else :data:`~mimetic.stream.source.DEFAULT_CONNECT_S`).
 
     Raises:
-        ConfigError: not an imitate scenario. DataNotFoundError: the file is missing.
+        ConfigError: not an imitate scenario; a bad ``udp:`` source or ``connect_s``.
+        DataNotFoundError: the file is missing. StreamConnectError: no sender in time.
     """
 
     im = spec.imitate
@@ -90,18 +102,20 @@ def make_imitation(spec: ScenarioSpec, seed: int, *, source: str | None = None) 
                           arm_swing=im.arm_swing, min_var=im.min_var, n_train=im.n_train)
     stream = im.stream
     file = im.source or None
-    port = None if stream is None else stream.port
+    host, port = "127.0.0.1", (None if stream is None else stream.port)
     if source is not None:
-        if source.startswith("udp:"):
-            try:
-                port, file = int(source[4:]), None
-            except ValueError:
-                raise ConfigError(f"expected udp:PORT, got {source!r}", field="source") from None
+        udp = parse_udp_source(source)
+        if udp is not None:
+            (host, port), file = udp, None
         else:
             port, file = None, source
+    if connect_s is not None:
+        connect_s = check_option(connect_s, ImitateStreamSpec, "connect_s", "--connect-s")
+    elif stream is not None:
+        connect_s = stream.connect_s
     if port is not None:
-        return open_imitation(stream_port=port, cfg=cfg,
-                              connect_s=stream.connect_s if stream is not None else 10.0,
+        return open_imitation(stream_port=port, stream_host=host, cfg=cfg,
+                              connect_s=DEFAULT_CONNECT_S if connect_s is None else connect_s,
                               person=stream.person if stream is not None else 0)
     return open_imitation(file, cfg=cfg)
 

@@ -57,6 +57,20 @@ def test_out_of_range_names_file_key_line_and_range(tmp_path: Path) -> None:
     assert ei.value.line == _line_of(bad, "weight: -3.0")
 
 
+def test_self_contact_tolerance_is_validated() -> None:
+    assert load_config().metrics.self_contact_tolerance_m == pytest.approx(0.001)
+    bad = TEXT.replace("self_contact_tolerance_m: 0.001", "self_contact_tolerance_m: 0.5")
+    with pytest.raises(ConfigError) as ei:
+        parse_config(bad, path="cfg.yaml")
+    assert "metrics.self_contact_tolerance_m" in str(ei.value)
+    assert re.search(r"\[0\.0, 0\.02\]", str(ei.value))
+    assert ei.value.line == _line_of(bad, "self_contact_tolerance_m: 0.5")
+    # the CoP gain is gone (it made the push limits worse, issue 8): an old YAML is told so
+    old = TEXT.replace("  capture_kp: 1.25", "  capture_kp: 1.25\n  cop_kp: 0.0", 1)
+    with pytest.raises(ConfigError, match=r"unknown key 'cop_kp'"):
+        parse_config(old, path="cfg.yaml")
+
+
 def test_unknown_key_lists_valid_keys() -> None:
     bad = TEXT.replace("  margin_m: 0.005", "  margn_m: 0.005")
     with pytest.raises(ConfigError) as ei:

@@ -27,8 +27,10 @@ def test_build_has_every_task_and_constraint(cfg) -> None:
         cfg.self_collision.trigger_m)
     assert prob.com_polygon.margin == pytest.approx(cfg.support.com_margin_m)
     assert len(prob.posture) >= 1
-    # placo's collision pairs are exactly the model's explicit list
-    assert len(prob.robot.collision_model.collisionPairs) == len(robot_model.SELF_COLLISION_PAIRS)
+    # placo's collision pairs: the model's explicit list + the arm-leg pairs only the QP guards
+    n_pairs = len(robot_model.SELF_COLLISION_PAIRS) + len(robot_model.QP_EXTRA_PAIRS)
+    assert len(prob.robot.collision_model.collisionPairs) == n_pairs
+    assert ("l_fist", "l_sole") in robot_model.QP_EXTRA_PAIRS
     # the polygon spans both soles; placo wants it clockwise
     poly = np.array(list(prob.com_polygon.polygon))
     area = 0.5 * np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])

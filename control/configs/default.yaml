@@ -44,7 +44,6 @@ balance:
   trunk_kp: 0.5           # trunk target tilted against the measured trunk tilt (hip strategy)
   com_kp: 0.3             # CoM target correction per metre of measured CoM error
   capture_kp: 1.25        # ... per metre of capture-point error
-  cop_kp: 0.0             # ... per metre of CoP error
   max_correction_m: 0.03
   velocity_filter_hz: 20.0
 
@@ -73,3 +72,5 @@ fall:
 metrics:
   joint_limit_tolerance_rad: 0.03
   torque_saturation_frac: 0.99
+  self_contact_tolerance_m: 0.001 # [m] any two non-adjacent robot bodies closer than this
+                                  # (all pairs, checked every WBC tick) count as a self-contact

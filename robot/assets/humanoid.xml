@@ -9,7 +9,9 @@
   conaffinity=1 (scene.xml), so robot geoms touch the floor but never each other through the
   bitmasks; robot self-collisions are the explicit <contact><pair> list below
   (= mimetic_robot.model.SELF_COLLISION_PAIRS), so any robot-robot contact MuJoCo reports is a
-  self-collision of a listed pair.
+  self-collision of a listed pair. The thigh capsules start 30 mm below the hip pitch axis and the
+  pelvis capsule lies at the trunk origin so that no thigh meets the pelvis inside the hip joint
+  limits (the self-contact metric checks every pair of non-adjacent bodies).
   Actuators: position servos named like their joints, kp/kv/forcerange per joint class;
   joint velocity limits are <custom><numeric name="velocity_limit.JOINT">.
   The trunk body sits at the origin here (pinocchio takes the free-joint placement from it, so
@@ -76,7 +78,7 @@
     <body name="trunk" pos="0 0 0">
       <freejoint name="root"/>
       <inertial pos="0 0 0.06" mass="1.8" diaginertia="6.8700e-03 5.4188e-03 3.6188e-03"/>
-      <geom name="pelvis" class="collision" type="capsule" size="0.03" fromto="0 -0.035 -0.012 0 0.035 -0.012"/>
+      <geom name="pelvis" class="collision" type="capsule" size="0.025" fromto="0 -0.035 0 0 0.035 0"/>
       <geom name="torso" class="collision" type="box" size="0.042 0.062 0.06" pos="0 0 0.07"/>
       <geom class="visual" type="capsule" size="0.012" fromto="0 0 0.13 0 0 0.16"/>
       <geom name="head" class="collision" type="sphere" size="0.042" pos="0 0 0.195"/>
@@ -97,7 +99,7 @@
           <body name="l_thigh_link" pos="0 0 0">
             <inertial pos="0 0 -0.05" mass="0.22" diaginertia="2.1267e-04 2.1267e-04 5.8667e-05"/>
             <joint name="l_hip_pitch" class="hip_pitch" axis="0 1 0" range="-2.0 0.7"/>
-            <geom name="l_thigh" class="collision" type="capsule" size="0.022" fromto="0 0 -0.012 0 0 -0.075"/>
+            <geom name="l_thigh" class="collision" type="capsule" size="0.022" fromto="0 0 -0.03 0 0 -0.075"/>
             <body name="l_shank_link" pos="0 0 -0.1">
               <inertial pos="0 0 -0.045" mass="0.18" diaginertia="1.6944e-04 1.6944e-04 3.8880e-05"/>
               <joint name="l_knee" class="knee" axis="0 1 0" range="0 2.3"/>
@@ -132,7 +134,7 @@
           <body name="r_thigh_link" pos="0 0 0">
             <inertial pos="0 0 -0.05" mass="0.22" diaginertia="2.1267e-04 2.1267e-04 5.8667e-05"/>
             <joint name="r_hip_pitch" class="hip_pitch" axis="0 1 0" range="-2.0 0.7"/>
-            <geom name="r_thigh" class="collision" type="capsule" size="0.022" fromto="0 0 -0.012 0 0 -0.075"/>
+            <geom name="r_thigh" class="collision" type="capsule" size="0.022" fromto="0 0 -0.03 0 0 -0.075"/>
             <body name="r_shank_link" pos="0 0 -0.1">
               <inertial pos="0 0 -0.045" mass="0.18" diaginertia="1.6944e-04 1.6944e-04 3.8880e-05"/>
               <joint name="r_knee" class="knee" axis="0 1 0" range="0 2.3"/>
