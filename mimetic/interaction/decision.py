@@ -93,6 +93,8 @@ class InteractionDecider:
             this far into it (its filtered phase, :meth:`MetaSpace.phase`): a window that
             looks like the end of an interaction -- the robot finishing its counter, the
             partner idle -- does not start that interaction over again.
+        lock_s: once a meta pattern has played this long [s] no other interaction takes
+            over before its end (:class:`PatternPlayer` ``lock_s``; None: any may).
     """
 
     def __init__(
@@ -109,6 +111,7 @@ class InteractionDecider:
         meta_rest: str | None = "idle",
         hysteresis: int = 2,
         max_start_phase: float = 0.4,
+        lock_s: float | None = None,
     ) -> None:
         if meta.robot_dims != robot_space.n_dims or (
             meta.space.dim != robot_space.n_dims + person_space.n_dims
@@ -126,7 +129,7 @@ class InteractionDecider:
         rest = None if meta_rest is None else meta.space.index(meta_rest)
         self.max_start_phase = float(max_start_phase)
         self.player = PatternPlayer(meta.generator, hysteresis=hysteresis, rest=rest,
-                                    rest_interrupts=False)
+                                    rest_interrupts=False, lock_s=lock_s)
         self._points: deque[np.ndarray] = deque(maxlen=meta.span_frames)
         self._x_robot = self.rest
 

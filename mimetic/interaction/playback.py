@@ -74,12 +74,15 @@ class PatternPlayer:
         settle_s: a pattern that has ``hold_labels`` frames holds its last frame this long
             [s] after its end before anything else starts (the robot settles on both feet:
             the controller's landing lags the generated foot by up to ~0.4 s).
+        lock_s: once a pattern other than the rest symbol's has played this long [s], it
+            plays to its end: nothing else starts before (None: any other may take over).
     """
 
     def __init__(self, generator: MotionGenerator, *, hysteresis: int = 2,
                  annotate: Annotate | None = None, default_label: str = "double",
                  rest: int | None = None, rest_interrupts: bool = True,
-                 hold_labels: tuple[str, ...] = (), settle_s: float = 0.0) -> None:
+                 hold_labels: tuple[str, ...] = (), settle_s: float = 0.0,
+                 lock_s: float | None = None) -> None:
         if not (isinstance(hysteresis, int) and hysteresis >= 1):
             raise DataFormatError(f"must be an int >= 1, got {hysteresis!r}", field="hysteresis")
         self.generator = generator
@@ -109,6 +112,7 @@ class PatternPlayer:
         self.rest_interrupts = rest_interrupts
         self.hold_labels = tuple(hold_labels)
         self.settle_s = float(settle_s)
+        self.lock_s = None if lock_s is None else float(lock_s)
         inside = np.isin(self.labels, self.hold_labels)  # (N, F)
         self._holds = inside.any(axis=1)
         #: phase from which a pattern with hold labels is no longer cut (its first such frame)
@@ -151,7 +155,9 @@ class PatternPlayer:
             (cur.end <= t < cur.end + settle)  # settling on its last frame
             or (t < cur.end and (
                 (not self.rest_interrupts and dom == self.rest)
-                or self.phase(t) >= self._hold_from[cur.symbol])))
+                or self.phase(t) >= self._hold_from[cur.symbol]
+                or (self.lock_s is not None and cur.symbol != self.rest
+                    and t >= cur.start + self.lock_s))))
         if hold or dom == self._blocked or (cur is not None and dom == cur.symbol):
             self._pending, self._count = -1, 0
             return False

@@ -8,6 +8,7 @@ Example (``scenarios/virtual_fight.yaml``)::
       distance_m: 0.18             # the person stands this far in front, facing the robot
       decisions: inline            # or threaded (the control loop never waits)
       model: ""                    # a folder from `mimetic train`; empty: train on the fly
+      strikes: ""                  # e.g. precog: train on recorded strikes (not procedural)
       training: {n_fights: 6}      # FightTrainingConfig fields
       person: {speed: [0.7, 0.9]}  # the procedural person's style ranges
 """
@@ -59,10 +60,17 @@ class FightSpec(Config):
         lookahead_s: ``x_R*`` is read this far ahead in the meta pattern [s].
         meta_hysteresis, robot_hysteresis: decisions a new dominant meta / robot symbol
             must last before its pattern starts.
+        meta_lock_s: once an interaction's meta pattern has played this long [s], no other
+            interaction takes over before its end (0: off, any may take over -- unless the
+            model carries its own: one trained on recorded strikes does,
+            :class:`~.real.RealFightConfig`).
         model: a saved interaction model folder (``mimetic train``); empty: train on the fly
             with ``training``.
         source: the person from a motion file (absolute or under ``$MIMETIC_DATA``) or
             ``udp:PORT`` (the live stream); empty: the procedural person.
+        strikes: train on recorded strikes instead of procedural fights: a PRECOG folder
+            (absolute or under ``$MIMETIC_DATA``), every subject's strikes
+            (:func:`~.real.train_real_model` with ``training``); empty: procedural fights.
     """
 
     strategy: str = field("short_circuit", choices=STRATEGIES)
@@ -71,7 +79,9 @@ class FightSpec(Config):
     lookahead_s: float = field(0.3, lo=0.0, hi=2.0, unit="s")
     meta_hysteresis: int = field(1, lo=1, hi=50)
     robot_hysteresis: int = field(2, lo=1, hi=50)
+    meta_lock_s: float = field(0.0, lo=0.0, hi=30.0, unit="s")
     model: str = field("")
     source: str = field("")
+    strikes: str = field("")
     training: FightTrainingConfig = field(FightTrainingConfig())
     person: PersonSpec = field(PersonSpec())

@@ -62,9 +62,12 @@ class HitTest:
 
     Args:
         lift_m: a robot foot lifted more than this [m] above the floor guards with its leg.
+        strikers: striking part and radius [m] of every attack and counter pattern
+            (default :data:`STRIKERS`; a recorded person's classes add their own).
     """
 
     lift_m: float = 0.02
+    strikers: dict[str, tuple[str, float]] = field(default_factory=lambda: dict(STRIKERS))
     attacks: dict[int, AttackVerdict] = field(default_factory=dict)
     counters: dict[int, AttackVerdict] = field(default_factory=dict)
 
@@ -79,10 +82,10 @@ class HitTest:
              attack: tuple[int, str] | None, counter: tuple[int, str] | None) -> None:
         """One tick at ``t`` [s]: ``robot``, ``person`` ``(len(PARTS), 3)`` world positions
         [m]; ``attack`` / ``counter``: ``(id, pattern)`` the person / robot performs now."""
-        if attack is not None and attack[1] in STRIKERS:
+        if attack is not None and attack[1] in self.strikers:
             v = self.attacks.setdefault(attack[0], AttackVerdict(attack[0], attack[1]))
             if v.verdict == "missed":
-                part, r = STRIKERS[attack[1]]
+                part, r = self.strikers[attack[1]]
                 s = person[_P[part]]
                 for g, rg in _GUARD.items():
                     foot = "l_sole" if g.startswith("l") else "r_sole"
@@ -95,10 +98,10 @@ class HitTest:
                     k = self._touch(s, r, robot, v)
                     if k is not None:
                         v.verdict, v.time, v.part = "hit", t, list(TARGETS)[k]
-        if counter is not None and counter[1] in STRIKERS:
+        if counter is not None and counter[1] in self.strikers:
             c = self.counters.setdefault(counter[0], AttackVerdict(counter[0], counter[1]))
             if c.verdict == "missed":
-                part, r = STRIKERS[counter[1]]
+                part, r = self.strikers[counter[1]]
                 k = self._touch(robot[_P[part]], r, person, c)
                 if k is not None:
                     c.verdict, c.time, c.part = "landed", t, list(TARGETS)[k]

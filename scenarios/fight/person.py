@@ -13,18 +13,52 @@ decision period at a time; :attr:`ReactivePerson.attacks` lists the attacks so f
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol
 
 import numpy as np
-from mimetic_scenarios.fight.procedural import ATTACKS, Attack, PersonStyle, person_pattern
+from mimetic_scenarios.fight.hits import STRIKERS
+from mimetic_scenarios.fight.procedural import (
+    ATTACKS,
+    REPLIES,
+    Attack,
+    PersonStyle,
+    person_pattern,
+)
 
-__all__ = ["ReactivePerson"]
+__all__ = ["FightPerson", "ReactivePerson"]
+
+
+class FightPerson(Protocol):
+    """A person of the fight whose attacks are known (the ground truth of the score): the
+    procedural :class:`ReactivePerson` or a recording (:class:`~.real.RecordedAttacker`).
+
+    Attributes:
+        attacks: the attacks so far (frame indices, ``dt`` apart).
+        replies: the demonstrated ``(defence, counter)`` of each attack pattern.
+        strikers: striking body part and radius [m] of each attack pattern (hit test).
+        robot_busy: ``f() -> bool``, True while the robot replies (set by the fight).
+    """
+
+    attacks: list[Attack]
+    replies: Mapping[str, tuple[str, str]]
+    strikers: Mapping[str, tuple[str, float]]
+    robot_busy: Callable[[], bool]
+
+    def frame(self, t: float) -> tuple[np.ndarray, str, str]:
+        """``(q (20,) [rad], pattern name, support)`` at time ``t`` [s]."""
+        ...
+
+    def attack_at(self, t: float) -> tuple[int, str] | None:
+        """``(index, pattern)`` of the attack under way at ``t`` [s], if any."""
+        ...
 
 _BLEND = 4  # frames from the idle pose into an attack's first frame
 
 
 class ReactivePerson:
-    """A procedural person whose attacks wait for the robot (see module doc).
+    """A procedural person whose attacks wait for the robot (see module doc); a
+    :class:`FightPerson`.
 
     Args:
         style: the person's style. rng: its random stream. dt: frame period [s].
@@ -33,6 +67,9 @@ class ReactivePerson:
         robot_busy: ``f() -> bool``, True while the robot is replying (set it after
             construction if the robot is built later).
     """
+
+    replies: Mapping[str, tuple[str, str]] = REPLIES
+    strikers: Mapping[str, tuple[str, float]] = STRIKERS
 
     def __init__(self, style: PersonStyle, rng: np.random.Generator, *, dt: float = 0.03,
                  attacks: Sequence[str] = ATTACKS, idle_s: tuple[float, float] = (0.8, 2.0),

@@ -32,7 +32,7 @@ from mimetic.errors import ConfigError
 
 __all__ = [
     "ATTACKS", "REPLIES", "DEFENCES", "PERSON_PATTERNS", "ROBOT_PATTERNS", "PersonStyle",
-    "Attack", "Fight", "sample_style", "person_pattern", "procedural_fight",
+    "Attack", "Fight", "sample_style", "person_pattern", "robot_demo", "procedural_fight",
 ]  # fmt: skip
 
 ATTACKS: tuple[str, ...] = ("punch_left", "punch_right", "kick_left", "kick_right")
@@ -135,13 +135,14 @@ class Attack:
 class Fight:
     """A procedural fight: ``person (T, 20)`` and ``robot (T, 20)`` [rad] every ``dt`` [s],
     the ``attacks``, the person's ``style``, per frame the pattern each party performs
-    (``person_labels``, ``robot_labels``) and the person's support (``person_support``)."""
+    (``person_labels``, ``robot_labels``) and the person's support (``person_support``).
+    ``style`` is None for a fight whose person is a recording (:mod:`.real`)."""
 
     person: np.ndarray
     robot: np.ndarray
     dt: float
     attacks: tuple[Attack, ...]
-    style: PersonStyle
+    style: PersonStyle | None
     person_labels: np.ndarray
     robot_labels: np.ndarray
     person_support: np.ndarray
@@ -152,8 +153,9 @@ class Fight:
         return self.person.shape[0] * self.dt
 
 
-def _robot_demo(name: str, rng: np.random.Generator, dt: float) -> np.ndarray:
-    """The robot's own performance of one pattern (nominal tempo, small variation)."""
+def robot_demo(name: str, rng: np.random.Generator, dt: float) -> np.ndarray:
+    """The robot's own performance of one pattern ``(T, 20)`` [rad] (nominal tempo, small
+    variation), frames ``dt`` [s] apart: its demonstrated replies and guard."""
     return np.array(motions.sample_demonstration(
         name, rng, amplitude=float(rng.uniform(0.95, 1.05)), speed=float(rng.uniform(0.95, 1.05)),
         variation=0.5, dt=dt).q)
@@ -208,8 +210,8 @@ def procedural_fight(
         n += len(q)
         defence, counter = REPLIES[name]
         start = onset + int(round(rng.uniform(*reaction_s) / dt))
-        d = _robot_demo(defence, rng, dt)
-        c = _robot_demo(counter, rng, dt)
+        d = robot_demo(defence, rng, dt)
+        c = robot_demo(counter, rng, dt)
         robot.append((start, np.vstack([d, c])))
         made.append(Attack(name, onset, n, start, start + len(d), start + len(d) + len(c)))
         gap = int(round(rng.uniform(*idle_s) / dt))
@@ -225,7 +227,7 @@ def procedural_fight(
         rl[start:min(a.counter_start, stop)] = defence
         rl[a.counter_start:stop] = counter
     # the robot guards when idle: its own guard pattern, looped, in the gaps
-    guard = _robot_demo("guard", rng, dt)
+    guard = robot_demo("guard", rng, dt)
     busy = np.zeros(P.shape[0], dtype=bool)
     for start, q in robot:
         busy[start:start + len(q)] = True

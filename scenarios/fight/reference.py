@@ -103,6 +103,13 @@ class FightReference:
         temperature: softmax temperature of the recognitions.
         settle_s: after a pattern that stood on one foot, its last frame is held this long
             [s] before the next pattern starts (:class:`PatternPlayer`).
+        person_velocity_s: > 0: the person's observation is their joint angles and their
+            velocities [rad/s] times this [s] (backward difference from the previous
+            decision's frame; a model trained on recorded people,
+            :func:`~.real.person_observation`); 0: the joint angles alone.
+        meta_lock_s: once an interaction's meta pattern has played this long [s], no other
+            interaction takes over before its end (None: any may; see
+            :class:`InteractionDecider`).
     """
 
     def __init__(
@@ -119,6 +126,8 @@ class FightReference:
         robot_hysteresis: int = 1,
         temperature: float = 1.0,
         settle_s: float = 0.6,
+        person_velocity_s: float = 0.0,
+        meta_lock_s: float | None = None,
     ) -> None:
         if decisions not in DECISION_MODES:
             raise ConfigError(f"unknown decision mode {decisions!r}: expected one of "
@@ -129,13 +138,16 @@ class FightReference:
         self.decisions = decisions
         self.decider = InteractionDecider(
             model.robot_space, model.person_space, model.meta, strategy,
-            lookahead_s=lookahead_s, hysteresis=meta_hysteresis, temperature=temperature)
+            lookahead_s=lookahead_s, hysteresis=meta_hysteresis, temperature=temperature,
+            lock_s=meta_lock_s)
         rest = model.robot_space.index("guard")
         self.player = PatternPlayer(model.robot_generator, hysteresis=robot_hysteresis,
                                     annotate=annotate, rest=rest, hold_labels=("left", "right"),
                                     settle_s=settle_s)
         self.player.update(model.robot_space.coords[rest], 0.0)
         self.window: deque[np.ndarray] = deque(maxlen=self.decider.span_frames)
+        self.person_velocity_s = float(person_velocity_s)
+        self._last_q: np.ndarray | None = None
         self.log = FightLog()
         self.decisions_late = 0
         self.pattern = "guard"
@@ -162,12 +174,20 @@ class FightReference:
         self.log.add(t_dec, label, q, d, self.decider.player.current.symbol,  # type: ignore[union-attr]
                      self.player.current.symbol, step_s)  # type: ignore[union-attr]
 
+    def _observe(self, q: np.ndarray) -> np.ndarray:
+        """The person's observation of frame ``q`` (see ``person_velocity_s``)."""
+        if self.person_velocity_s <= 0.0:
+            return q
+        v = np.zeros_like(q) if self._last_q is None else (q - self._last_q) / self.period
+        self._last_q = q
+        return np.concatenate([q, self.person_velocity_s * v])
+
     def reference(self, t: float) -> tuple[np.ndarray, str]:
         """Joint reference ``(q_ref (20,) [rad], support label)`` at time ``t`` [s]."""
         frame = self.person(t)
         if frame is not None:
             q, label = frame
-            self.window.append(np.asarray(q, dtype=np.float64))
+            self.window.append(self._observe(np.asarray(q, dtype=np.float64)))
             if len(self.window) == self.window.maxlen:
                 window = np.stack(self.window)
                 x_robot = self.player.point()

@@ -16,6 +16,7 @@ import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -26,17 +27,18 @@ from mimetic_robot.body_points import PARTS, BodyPoints
 from mimetic_robot.support_schedule import support_from_motion
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.hits import STRIKERS, HitTest
-from mimetic_scenarios.fight.person import ReactivePerson
-from mimetic_scenarios.fight.procedural import sample_style
+from mimetic_scenarios.fight.person import FightPerson, ReactivePerson
+from mimetic_scenarios.fight.procedural import REPLIES, sample_style
+from mimetic_scenarios.fight.real import RealFightConfig, load_strikes, train_real_model
 from mimetic_scenarios.fight.reference import FightReference
 from mimetic_scenarios.fight.scoring import attacks_from_labels, score_fight
 from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_model
 from mimetic_scenarios.imitation.feeds import FileFeed, PersonFeed, StreamFeed, load_person_motion
 
-from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.strategy import Strategy, make_strategy
-from mimetic.stream.receiver import StreamReceiver
+from mimetic.paths import data_root
+from mimetic.stream.source import DEFAULT_CONNECT_S, open_receiver, parse_udp_source
 
 __all__ = ["FightRun", "fight_model", "procedural_person", "run_fight"]
 
@@ -45,11 +47,12 @@ Callback = Callable[[Any, Any], None]
 
 @dataclass
 class FightRun:
-    """A finished fight: the loop's result, the decision loop, the person, the hit test."""
+    """A finished fight: the loop's result, the decision loop, the person (None for a clip or
+    the live stream), the hit test."""
 
     result: RunResult
     reference: FightReference
-    fight: ReactivePerson | None
+    fight: FightPerson | None
     hits: HitTest
     person_points: list[np.ndarray]
 
@@ -64,13 +67,24 @@ def _trained(cfg: FightTrainingConfig) -> InteractionModel:
     return train_fight_model(cfg)
 
 
+@functools.lru_cache(maxsize=2)
+def _trained_on_strikes(strikes: str, cfg: FightTrainingConfig) -> InteractionModel:
+    p = Path(strikes).expanduser()
+    found, idles, _ = load_strikes(p if p.is_absolute() else data_root() / p, dt=cfg.dt)
+    return train_real_model(found, idles, RealFightConfig(training=cfg))
+
+
 def fight_model(spec: FightSpec, *, progress: Callable[[str, float], None] | None = None
                 ) -> InteractionModel:
-    """The spec's saved model, or one trained on the fly with ``spec.training`` (trained
-    once per process and settings: training is deterministic for its seed, and a batch of
-    runs or a test suite need not retrain it; with ``progress``, always trained afresh)."""
+    """The spec's saved model, or one trained on the fly with ``spec.training`` -- on
+    procedural fights, or on the recorded strikes of ``spec.strikes`` (every subject) --
+    trained once per process and settings: training is deterministic for its seed, and a
+    batch of runs or a test suite need not retrain it; with ``progress``, always trained
+    afresh."""
     if spec.model:
         return InteractionModel.load(spec.model)
+    if spec.strikes:
+        return _trained_on_strikes(spec.strikes, spec.training)
     if progress is not None:
         return train_fight_model(spec.training, progress=progress)
     return _trained(spec.training)
@@ -86,17 +100,19 @@ def procedural_person(spec: FightSpec, seed: int, dt: float) -> ReactivePerson:
     return ReactivePerson(style, rng, dt=dt, attacks=p.attacks, idle_s=p.idle_s)
 
 
-def _feed_person(source: str, dt: float) -> tuple[PersonFeed, float | None]:
-    """A recorded clip (retargeted offline, replayed at real time) or ``udp:PORT`` (the live
-    stream on 127.0.0.1, retargeted online), as the imitate scenario reads them."""
-    if source.startswith("udp:"):
+def _feed_person(source: str, dt: float, connect_s: float = DEFAULT_CONNECT_S
+                 ) -> tuple[PersonFeed, float | None]:
+    """A recorded clip (retargeted offline, replayed at real time) or ``udp:[HOST:]PORT`` (the
+    live stream, 127.0.0.1 by default, retargeted online; the environment's stream key is
+    required of it), as the imitate scenario reads them. A stream must send within
+    ``connect_s`` [s] (else :class:`~mimetic.stream.source.StreamConnectError`)."""
+    udp = parse_udp_source(source)
+    if udp is not None:
+        rx = open_receiver(*udp)
         try:
-            port = int(source[4:])
-        except ValueError:
-            raise ConfigError(f"expected udp:PORT, got {source!r}", field="source") from None
-        rx = StreamReceiver(port=port).start()
-        try:
-            return StreamFeed(rx, dt=dt), None
+            feed = StreamFeed(rx, dt=dt, connect_s=connect_s, owns_receiver=True)
+            feed.connect()
+            return feed, None
         except BaseException:
             rx.close()
             raise
@@ -131,6 +147,7 @@ def run_fight(
     source: str | None = None,
     on_start: Callable[[FightReference, list[np.ndarray]], None] | None = None,
     progress: Callable[[float], None] | None = None,
+    person: FightPerson | None = None,
 ) -> FightRun:
     """One fight of ``duration`` [s] (see module doc).
 
@@ -142,6 +159,9 @@ def run_fight(
         source: overrides ``spec.source``: a motion file (absolute or under
             ``$MIMETIC_DATA``) or ``udp:PORT`` (the live stream).
         progress: ``f(fraction of the fight done)``, called once per simulated second.
+        person: the attacker with known attacks (default: the procedural person of
+            ``seed``; e.g. a recorded strike, :class:`~.real.RecordedAttacker`); ignored
+            when a ``source`` is given.
         on_start: called once before the loop with the decision loop and the list that
             receives the person's body points at every frame (a video recorder reads both).
     """
@@ -149,7 +169,7 @@ def run_fight(
     strategy = make_strategy(spec.strategy) if strategy is None else strategy
     dt = cfg.rates.decision_period_s
     src = spec.source if source is None else source
-    fight: ReactivePerson | None = None
+    fight: FightPerson | None = None
     feed: PersonFeed | None = None
     if src:
         feed, length = _feed_person(src, dt)
@@ -159,13 +179,13 @@ def run_fight(
             f = feed.frame_at(t)  # type: ignore[union-attr]
             return None if f is None else (f.q, "", "double")
     else:
-        fight = procedural_person(spec, seed, dt)
+        fight = procedural_person(spec, seed, dt) if person is None else person
         person_at = fight.frame
 
     body = BodyPoints()
     current: dict[str, Any] = {"points": None}
 
-    def person(t: float) -> tuple[np.ndarray, str] | None:
+    def person_frame(t: float) -> tuple[np.ndarray, str] | None:
         f = person_at(t)
         if f is None:
             return None
@@ -173,17 +193,20 @@ def run_fight(
         current["points"] = BodyPoints.place(body.points(f[0], f[2]), spec.distance_m)
         return f[0], f[1]
 
-    ref = FightReference(model, person, strategy, annotate=annotate, decision_period=dt,
+    ref = FightReference(model, person_frame, strategy, annotate=annotate, decision_period=dt,
                          decisions=spec.decisions, lookahead_s=spec.lookahead_s,
                          meta_hysteresis=spec.meta_hysteresis,
                          robot_hysteresis=spec.robot_hysteresis,
                          temperature=float(model.info.get("config", {}).get(
-                             "temperature", spec.training.temperature)))
+                             "temperature", spec.training.temperature)),
+                         person_velocity_s=float(model.info.get("person_velocity_s", 0.0)),
+                         meta_lock_s=(spec.meta_lock_s
+                                      or float(model.info.get("meta_lock_s", 0.0)) or None))
     if fight is not None:
         rest = model.robot_space.index("guard")
         fight.robot_busy = lambda: (ref.player.current is not None
                                     and ref.player.current.symbol != rest)
-    hits = HitTest()
+    hits = HitTest(strikers={**STRIKERS, **(fight.strikers if fight is not None else {})})
     person_points: list[np.ndarray] = []
     ids: list[np.ndarray] = []
     next_frame = [0.0]
@@ -224,14 +247,17 @@ def run_fight(
             feed.close()
     log = ref.log.arrays()
     t_end = float(res.metrics.get("sim_time_s", duration))
+    # the demonstrated replies: the person's, or those the model was trained with
+    replies = fight.replies if fight is not None else model.info.get("replies", REPLIES)
     if fight is not None:  # an attack in the run's last second cannot be answered: not scored
         attacks = [(a.name, a.onset * dt) for a in fight.attacks
                    if a.onset * dt < t_end - UNSCORED_TAIL_S]
     else:
         labels = [model.person_space.names[k] for k in log["person_best"]]
-        attacks = [a for a in attacks_from_labels(log["t"], labels)
+        attacks = [a for a in attacks_from_labels(log["t"], labels, attacks=tuple(replies))
                    if a[1] < t_end - UNSCORED_TAIL_S]
-    agg, _ = score_fight(attacks, ref.player.history, model.robot_space.names, hits, t_end)
+    agg, _ = score_fight(attacks, ref.player.history, model.robot_space.names, hits, t_end,
+                         replies=replies)
     steps = np.asarray(log["step_s"]) * 1e6
     res.metrics.update(agg)
     res.metrics.update({
@@ -242,4 +268,6 @@ def run_fight(
         "strategy": strategy.name,
         "fight_wall_s": round(time.perf_counter() - t0, 2),
     })
+    if isinstance(feed, StreamFeed):  # the live person: timeouts, end, receiver counters
+        res.metrics["stream"] = feed.stats()
     return FightRun(res, ref, fight, hits, person_points)

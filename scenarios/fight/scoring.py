@@ -17,7 +17,7 @@ attacks are the runs of the person's recognised symbol (an attack symbol for at 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -56,9 +56,10 @@ def _played(history: Sequence[PlayedPattern], names: Sequence[str], t_end: float
     return out
 
 
-def attacks_from_labels(t: np.ndarray, labels: Sequence[str], *, min_attack_s: float = 0.15
-                        ) -> list[tuple[str, float]]:
-    """(attack, onset [s]) from per-decision person labels: runs of an attack label."""
+def attacks_from_labels(t: np.ndarray, labels: Sequence[str], *, min_attack_s: float = 0.15,
+                        attacks: Collection[str] = ATTACKS) -> list[tuple[str, float]]:
+    """(attack, onset [s]) from per-decision person labels: runs of a label in ``attacks``
+    (default the procedural person's)."""
     out: list[tuple[str, float]] = []
     i = 0
     n = len(labels)
@@ -66,7 +67,7 @@ def attacks_from_labels(t: np.ndarray, labels: Sequence[str], *, min_attack_s: f
         j = i
         while j < n and labels[j] == labels[i]:
             j += 1
-        if labels[i] in ATTACKS and t[j - 1] - t[i] >= min_attack_s:
+        if labels[i] in attacks and t[j - 1] - t[i] >= min_attack_s:
             out.append((str(labels[i]), float(t[i])))
         i = j
     return out
@@ -74,7 +75,9 @@ def attacks_from_labels(t: np.ndarray, labels: Sequence[str], *, min_attack_s: f
 
 def score_fight(attacks: Sequence[tuple[str, float]], history: Sequence[PlayedPattern],
                 names: Sequence[str], hits: HitTest, t_end: float, *,
-                min_play_s: float = 0.2) -> tuple[dict[str, object], list[AttackScore]]:
+                min_play_s: float = 0.2,
+                replies: Mapping[str, tuple[str, str]] = REPLIES,
+                ) -> tuple[dict[str, object], list[AttackScore]]:
     """Aggregate figures and per-attack rows (see module doc).
 
     Args:
@@ -83,6 +86,8 @@ def score_fight(attacks: Sequence[tuple[str, float]], history: Sequence[PlayedPa
         hits: the hit test of the run (attack keys = indices into ``attacks``; counter keys
             = indices into ``history``).
         t_end: end of the run [s]. min_play_s: shortest played pattern that counts [s].
+        replies: the demonstrated ``(defence, counter)`` of every attack (a recorded
+            person's attack classes, :data:`.real.REAL_REPLIES`, have their own).
     """
     played = _played(history, names, t_end)
     rows = []
@@ -92,7 +97,7 @@ def score_fight(attacks: Sequence[tuple[str, float]], history: Sequence[PlayedPa
                 and p[1] >= min_play_s]
         reply = mine[0] if mine else None
         counter = mine[1] if len(mine) > 1 else None
-        defence, want = REPLIES.get(name, (None, None))
+        defence, want = replies.get(name, (None, None))
         verdict = hits.attacks.get(i)
         landed = False
         if counter is not None:

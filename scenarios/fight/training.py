@@ -49,7 +49,9 @@ from mimetic.symbols.generation import MotionGenerator
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
 from mimetic.symbols.space import ProtoSymbolSpace
 
-__all__ = ["FightTrainingConfig", "train_fight_model", "fight_segments", "IDLE_CLASS"]
+__all__ = ["FightTrainingConfig", "train_fight_model", "fight_segments", "IDLE_CLASS",
+           "IDLE_PERSON", "robot_demonstrations", "fit_space", "robot_compensation",
+           "recognised_points", "assemble_model"]
 
 IDLE_CLASS = "idle"
 #: the person's symbols that are idling, not attacking
@@ -112,7 +114,8 @@ class FightTrainingConfig(Config):
     robot_reg: float = field(0.15, gt=0.0, hi=1.0)
 
 
-def _demos_robot(cfg: FightTrainingConfig) -> dict[str, list[np.ndarray]]:
+def robot_demonstrations(cfg: FightTrainingConfig) -> dict[str, list[np.ndarray]]:
+    """``{robot pattern: [(T, 20) demonstrations]}`` of the robot's space (step 1)."""
     rng = np.random.default_rng([cfg.seed, 1])
     return {n: [np.asarray(motions.sample_demonstration(
         n, rng, amplitude=float(rng.uniform(0.9, 1.1)), speed=float(rng.uniform(0.9, 1.1)),
@@ -125,11 +128,13 @@ def _demos_person(cfg: FightTrainingConfig) -> dict[str, list[np.ndarray]]:
                 for _ in range(cfg.n_person_demos)] for n in PERSON_PATTERNS}
 
 
-def _space(demos: dict[str, list[np.ndarray]], cfg: FightTrainingConfig
-           ) -> tuple[ProtoSymbolSpace, SparsenessCompensation]:
+def fit_space(demos: dict[str, list[np.ndarray]], cfg: FightTrainingConfig, *,
+              n_states: int | None = None) -> tuple[ProtoSymbolSpace, SparsenessCompensation]:
+    """A proto space of ``demos`` (frames ``cfg.dt`` apart; ``n_states`` default
+    ``cfg.n_states``) and its compensation from the stepwise recognition of the demos."""
     n_dims = cfg.n_dims or len(demos) - 1
-    space = ProtoSymbolSpace.fit(demos, dt=cfg.dt, n_states=cfg.n_states, n_dims=n_dims,
-                                 n_iter=cfg.n_iter)
+    space = ProtoSymbolSpace.fit(demos, dt=cfg.dt, n_states=n_states or cfg.n_states,
+                                 n_dims=n_dims, n_iter=cfg.n_iter)
     rec = StepwiseRecogniser(space, span=cfg.span, step=1)
     traces = [rec.run(x) for seqs in demos.values() for x in seqs]
     return space, SparsenessCompensation.from_trace(space, traces)
@@ -147,20 +152,21 @@ def recognised_points(space: ProtoSymbolSpace, stream: np.ndarray, span: float, 
 
 
 def fight_segments(fight: Fight, robot_space: ProtoSymbolSpace,
-                   person_space: ProtoSymbolSpace, cfg: FightTrainingConfig
+                   person_space: ProtoSymbolSpace, cfg: FightTrainingConfig, *,
+                   idle_person: tuple[str, ...] = IDLE_PERSON
                    ) -> dict[str, list[np.ndarray]]:
     """The meta training segments of one fight: ``{class: [(T, k_R + k_H)]}``.
 
     An attack's segment starts where the person's window is first recognised as something
-    other than idling (at or after the attack's onset): before that, the start of an
-    exchange is the idle interaction itself, and learning it as the exchange would make every
-    idle moment look like the start of an attack.
+    other than idling (a symbol not in ``idle_person``, at or after the attack's onset):
+    before that, the start of an exchange is the idle interaction itself, and learning it as
+    the exchange would make every idle moment look like the start of an attack.
     """
     x_robot = robot_space.coords[[robot_space.index(n) for n in fight.robot_labels]]
     x_person, best = recognised_points(person_space, fight.person, cfg.span,
                                        temperature=cfg.temperature)
     J = joint_trajectory(x_robot, x_person, cfg.meta_robot_scale)
-    idle = np.isin(np.asarray(person_space.names)[best], IDLE_PERSON)
+    idle = np.isin(np.asarray(person_space.names)[best], idle_person)
     tail = int(round(cfg.tail_s / cfg.dt))
     out: dict[str, list[np.ndarray]] = {}
     busy = np.zeros(J.shape[0], dtype=bool)
@@ -187,6 +193,17 @@ def fight_segments(fight: Fight, robot_space: ProtoSymbolSpace,
     return out
 
 
+def robot_compensation(robot_space: ProtoSymbolSpace, labels: list[str],
+                       cfg: FightTrainingConfig) -> SparsenessCompensation:
+    """The robot's compensation (module doc, step 1) from the patterns it demonstrates in the
+    training fights, one label per frame."""
+    idx = np.array([robot_space.index(n) for n in labels])
+    C = robot_space.coords
+    gaps = np.linalg.norm(C[:, None] - C[None], axis=-1)[~np.eye(len(C), dtype=bool)]
+    return SparsenessCompensation.from_points(
+        robot_space, C[idx], idx, reg=float((cfg.robot_reg * gaps.min()) ** 2))
+
+
 def train_fight_model(cfg: FightTrainingConfig | None = None, *,
                       progress: Progress | None = None) -> InteractionModel:
     """Train the robot's space, the person's space and the meta space (module doc).
@@ -199,9 +216,9 @@ def train_fight_model(cfg: FightTrainingConfig | None = None, *,
     tell = progress or (lambda stage, frac: None)
     t0 = time.perf_counter()
     tell("robot proto-symbols", 0.0)
-    robot_space, _ = _space(_demos_robot(cfg), cfg)
+    robot_space, _ = fit_space(robot_demonstrations(cfg), cfg)
     tell("person proto-symbols", 0.25)
-    person_space, person_comp = _space(_demos_person(cfg), cfg)
+    person_space, person_comp = fit_space(_demos_person(cfg), cfg)
     segments: dict[str, list[np.ndarray]] = {}
     rng = np.random.default_rng([cfg.seed, 3])
     own: list[str] = []
@@ -211,12 +228,21 @@ def train_fight_model(cfg: FightTrainingConfig | None = None, *,
         own.extend(fight.robot_labels)
         for name, segs in fight_segments(fight, robot_space, person_space, cfg).items():
             segments.setdefault(name, []).extend(segs)
-    idx = np.array([robot_space.index(n) for n in own])
-    C = robot_space.coords
-    gaps = np.linalg.norm(C[:, None] - C[None], axis=-1)[~np.eye(len(C), dtype=bool)]
-    robot_comp = SparsenessCompensation.from_points(
-        robot_space, C[idx], idx, reg=float((cfg.robot_reg * gaps.min()) ** 2))
     tell("meta proto-symbols", 0.8)
+    model = assemble_model(robot_space, person_space, person_comp, own, segments, cfg)
+    model.info.update({"config": to_dict(cfg), "train_s": round(time.perf_counter() - t0, 2)})
+    tell("done", 1.0)
+    return model
+
+
+def assemble_model(robot_space: ProtoSymbolSpace, person_space: ProtoSymbolSpace,
+                   person_comp: SparsenessCompensation, robot_labels: list[str],
+                   segments: dict[str, list[np.ndarray]], cfg: FightTrainingConfig
+                   ) -> InteractionModel:
+    """The meta space of ``segments`` (``{class: [(T, k_R + k_H)]}``), the robot's
+    compensation from the patterns it demonstrated (``robot_labels``, one per frame) and its
+    generator, put together with the two proto spaces (``info``: segments and stresses)."""
+    robot_comp = robot_compensation(robot_space, robot_labels, cfg)
     gen_rng = np.random.default_rng([cfg.seed, 4])
     meta_dims = cfg.meta_dims or len(segments) - 1
     meta = MetaSpace.fit(dict(sorted(segments.items())), robot_dims=robot_space.n_dims,
@@ -226,12 +252,9 @@ def train_fight_model(cfg: FightTrainingConfig | None = None, *,
                          robot_scale=cfg.meta_robot_scale)
     robot_gen = MotionGenerator(robot_space, robot_comp, rng=gen_rng, n_frames=cfg.gen_frames)
     info = {
-        "config": to_dict(cfg),
         "segments": {k: len(v) for k, v in sorted(segments.items())},
         "stress": {"robot": robot_space.stress, "person": person_space.stress,
                    "meta": meta.space.stress},
-        "train_s": round(time.perf_counter() - t0, 2),
     }
-    tell("done", 1.0)
     return InteractionModel(robot_space, person_space, robot_comp, person_comp, robot_gen,
                             meta, info)

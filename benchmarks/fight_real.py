@@ -1,0 +1,262 @@
+"""The virtual fight against real attackers: ``mimetic eval fight --data DIR --cv subject``.
+
+For every subject of a strike dataset (PRECOG: 12 subjects, 350 labelled strikes) in turn:
+the interaction model is trained on the *other* subjects' retargeted strikes
+(:func:`mimetic_scenarios.fight.real.train_real_model`: the robot's space from its own motion
+library, the person's space on the training subjects' strikes, the meta space from one
+demonstrated interaction per training strike), then every strike of the held-out subject is
+streamed into the virtual fight as the attacker (:class:`~mimetic_scenarios.fight.real.
+RecordedAttacker`: the retargeted strike replayed at real time as the person's ghost), one
+short episode per strike, in the MuJoCo closed loop with the whole-body controller and the
+fight of ``scenarios/virtual_fight.yaml`` (short-circuit strategy).
+
+Reported over all episodes, per subject and per strike class (``--json OUT`` writes them all,
+with one row per episode):
+
+- ``right_reply_rate``: the robot's first reply is the demonstrated defence (a duck for
+  punches, back fists and elbow strikes; a leg guard for kicks) *and* its next pattern is the
+  demonstrated counter (:data:`~mimetic_scenarios.fight.real.REAL_REPLIES`); ``defence_rate``
+  and ``counter_rate`` count the two halves alone (scoring: :mod:`mimetic_scenarios.fight.
+  scoring`);
+- ``reaction_latency_s``: reply onset - strike onset (the label's first frame), median and
+  p90 over the episodes with the right defence;
+- ``hits_taken`` (virtual hit test) and the stability counters summed over the episodes:
+  ``falls``, ``self_contacts``, ``joint_limit_violations``, ``nan_count``,
+  ``qp_failures_unrecovered``; the worst ``min_com_margin_m``;
+- ``confusion``: strike class (rows) against the robot's reply (columns: defence + counter).
+
+Nothing is tuned on a held-out subject: every setting is :class:`~mimetic_scenarios.fight.
+real.RealFightConfig`'s default or the fight scenario's, fixed before the evaluation ran.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mimetic_control.config import ControllerConfig, load_config
+from mimetic_robot.body_points import BodyPoints
+from mimetic_scenarios.fight.config import FightSpec
+from mimetic_scenarios.fight.real import (
+    REAL_REPLIES,
+    RealFightConfig,
+    RecordedAttacker,
+    StrikeEpisode,
+    load_strikes,
+    strike_episode,
+    train_real_model,
+)
+from mimetic_scenarios.fight.run import run_fight
+from mimetic_scenarios.fight.session import progress_bar
+from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
+
+from mimetic.config import to_dict
+from mimetic.errors import ConfigError
+from mimetic.interaction.model import InteractionModel
+from mimetic.outputs import write_json
+
+__all__ = ["fight_spec", "run_episode", "evaluate", "summarise", "format_tables", "main"]
+
+_STABILITY = ("falls", "self_contacts", "joint_limit_violations", "nan_count",
+              "qp_failures_unrecovered")
+
+
+def fight_spec() -> FightSpec:
+    """The fight block of ``scenarios/virtual_fight.yaml`` (strategy, distance, lookahead,
+    hysteresis), as the procedural fight uses it."""
+    spec = load_scenario(SCENARIO_DIR / "virtual_fight.yaml").fight
+    assert spec is not None
+    return spec
+
+
+def _reply_name(reply: str | None, counter: str | None) -> str:
+    if reply is None:
+        return "no reply"
+    return f"{reply} -> {counter}" if counter else f"{reply} (no counter)"
+
+
+def run_episode(model: InteractionModel, episode: StrikeEpisode, spec: FightSpec,
+                ctrl: ControllerConfig) -> dict[str, Any]:
+    """One strike episode in the closed loop; its row (reply, latency, hit, stability)."""
+    run = run_fight(spec, 0, episode.duration, ctrl, model=model,
+                    person=RecordedAttacker(episode))
+    m = run.metrics
+    seg = episode.segment
+    a = m["per_attack"][0] if m["per_attack"] else {}
+    defence, counter = REAL_REPLIES[seg.name]
+    right_def = bool(a.get("right_reply"))
+    right_ctr = bool(a.get("right_counter"))
+    return {
+        "subject": seg.subject, "strike": seg.name, "source": seg.source,
+        "strike_s": round(seg.q.shape[0] * seg.dt, 3), "want": f"{defence} -> {counter}",
+        "reply": a.get("reply"), "counter": a.get("counter"),
+        "reply_kind": _reply_name(a.get("reply"), a.get("counter")),
+        "latency_s": a.get("latency_s"), "right_defence": right_def,
+        "right_counter": right_ctr, "right_reply": right_def and right_ctr,
+        "hit": a.get("hit", "missed"), "counter_landed": bool(a.get("counter_landed")),
+        "fell": bool(m["fell"]), "self_contacts": int(m["self_contacts"]),
+        "joint_limit_violations": int(m["joint_limit_violations"]),
+        "nan_count": int(m["nan_count"]),
+        "qp_failures_unrecovered": int(m["qp_failures_unrecovered"]),
+        "min_com_margin_m": float(m["min_com_margin_m"]),
+        "max_tilt_deg": float(m["max_tilt_deg"]), "decisions_late": int(m["decisions_late"]),
+        "sim_s": float(m["sim_time_s"]), "wall_s": float(m["fight_wall_s"]),
+    }
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Aggregate figures of episode rows (module doc)."""
+    n = len(rows)
+    lat = np.array([r["latency_s"] for r in rows if r["right_defence"]], dtype=float)
+    out: dict[str, Any] = {
+        "episodes": n,
+        "right_reply_rate": sum(r["right_reply"] for r in rows) / n if n else None,
+        "defence_rate": sum(r["right_defence"] for r in rows) / n if n else None,
+        "counter_rate": sum(r["right_counter"] for r in rows) / n if n else None,
+        "reaction_latency_s": {"median": float(np.median(lat)) if lat.size else None,
+                               "p90": float(np.percentile(lat, 90)) if lat.size else None},
+        "hits_taken": sum(r["hit"] == "hit" for r in rows),
+        "blocked": sum(r["hit"] == "blocked" for r in rows),
+        "counters_landed": sum(r["counter_landed"] for r in rows),
+        "falls": sum(r["fell"] for r in rows),
+    }
+    for k in _STABILITY[1:]:
+        out[k] = sum(r[k] for r in rows)
+    out["min_com_margin_m"] = min((r["min_com_margin_m"] for r in rows), default=None)
+    out["max_tilt_deg"] = max((r["max_tilt_deg"] for r in rows), default=None)
+    out["decisions_late"] = sum(r["decisions_late"] for r in rows)
+    return out
+
+
+def _confusion(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    classes = [c for c in REAL_REPLIES if any(r["strike"] == c for r in rows)]
+    cnt = Counter((r["strike"], r["reply_kind"]) for r in rows)
+    wanted = sorted({f"{d} -> {c}" for d, c in REAL_REPLIES.values()})
+    others = sorted({k for _, k in cnt} - set(wanted))
+    cols = wanted + others
+    return {"rows": classes, "columns": cols,
+            "matrix": [[cnt[(c, k)] for k in cols] for c in classes]}
+
+
+def evaluate(data: str | Path, *, cfg: RealFightConfig | None = None,
+             spec: FightSpec | None = None, subjects: Sequence[str] | None = None,
+             max_per_subject: int | None = None, cache: bool = True,
+             progress: Callable[[str, float], None] | None = None) -> dict[str, Any]:
+    """Leave-one-subject-out fights (module doc).
+
+    Args:
+        data: the dataset folder (or one CSV).
+        cfg: settings (default :class:`RealFightConfig`).
+        spec: the fight block (default :func:`fight_spec`).
+        subjects: held-out subjects to run (default all; training always uses every other).
+        max_per_subject: at most this many strikes per held-out subject (tests), evenly
+            spread over the subject's strikes.
+        cache: use the retargeting cache.
+        progress: ``f(stage, fraction done)``.
+    """
+    cfg = RealFightConfig() if cfg is None else cfg
+    spec = fight_spec() if spec is None else spec
+    tell = progress or (lambda stage, frac: None)
+    t0 = time.perf_counter()
+    strikes, idles, skipped = load_strikes(data, dt=cfg.training.dt, cache=cache)
+    every = sorted({s.subject for s in strikes})
+    if len(every) < 2:
+        raise ConfigError(f"--cv subject needs strikes of at least 2 subjects, found "
+                          f"{len(every)} ({', '.join(every)}) in {data}", field="--cv")
+    chosen = list(every if subjects is None else subjects)
+    unknown = [s for s in chosen if s not in every]
+    if unknown:
+        raise ConfigError(f"unknown subjects {unknown}: the data has {', '.join(every)}",
+                          field="subjects")
+    ctrl = load_config()
+    body = BodyPoints()
+    rows: list[dict[str, Any]] = []
+    train_s: dict[str, float] = {}
+    for i, subj in enumerate(chosen):
+        frac = i / len(chosen)
+        tell(f"{subj}: training", frac)
+        t1 = time.perf_counter()
+        model = train_real_model([s for s in strikes if s.subject != subj],
+                                 [s for s in idles if s.subject != subj], cfg)
+        train_s[subj] = round(time.perf_counter() - t1, 1)
+        test = [s for s in strikes if s.subject == subj]
+        if max_per_subject is not None and len(test) > max_per_subject:
+            pick = np.linspace(0, len(test) - 1, max_per_subject).round().astype(int)
+            test = [test[k] for k in pick]
+        for j, seg in enumerate(test):
+            tell(f"{subj}: strike {j + 1}/{len(test)}", frac + (j + 1) / len(test) / len(chosen))
+            ep = strike_episode(seg, lead_s=cfg.lead_s, answer_s=cfg.answer_s, body=body)
+            rows.append(run_episode(model, ep, spec, ctrl))
+    tell("done", 1.0)
+    out = summarise(rows)
+    out.update({
+        "cv": "subject", "data": str(data), "subjects": chosen, "skipped_classes": skipped,
+        "n_strikes": len(strikes), "n_idle_segments": len(idles),
+        "per_subject": {s: summarise([r for r in rows if r["subject"] == s]) for s in chosen},
+        "per_class": {c: summarise([r for r in rows if r["strike"] == c])
+                      for c in REAL_REPLIES if any(r["strike"] == c for r in rows)},
+        "confusion": _confusion(rows),
+        "settings": {"real": to_dict(cfg), "fight": to_dict(spec)},
+        "train_s": train_s, "sim_s": round(sum(r["sim_s"] for r in rows), 1),
+        "wall_s": round(time.perf_counter() - t0, 1), "episodes_rows": rows,
+    })
+    return out
+
+
+def _rate(x: float | None) -> str:
+    return "–" if x is None else f"{x:.3f}"
+
+
+def _lat(s: dict[str, Any]) -> str:
+    lat = s["reaction_latency_s"]
+    return "–" if lat["median"] is None else f"{lat['median']:.2f} / {lat['p90']:.2f} s"
+
+
+def format_tables(r: dict[str, Any]) -> str:
+    """The README tables: overall and per subject, per class, the confusion."""
+    head = ("| | strikes | right replies | defences | counters | latency median / p90 | "
+            "hits taken | falls | self-contacts | limit violations | NaN |")
+    lines = [head, "|---" * 11 + "|"]
+
+    def row(name: str, s: dict[str, Any]) -> str:
+        return (f"| {name} | {s['episodes']} | {_rate(s['right_reply_rate'])} | "
+                f"{_rate(s['defence_rate'])} | {_rate(s['counter_rate'])} | {_lat(s)} | "
+                f"{s['hits_taken']} | {s['falls']} | {s['self_contacts']} | "
+                f"{s['joint_limit_violations']} | {s['nan_count']} |")
+
+    lines.append(row("**all**", r))
+    lines += [row(k, v) for k, v in r["per_subject"].items()]
+    lines += ["", head.replace("| |", "| strike class |", 1), "|---" * 11 + "|"]
+    lines += [row(k, v) for k, v in r["per_class"].items()]
+    c = r["confusion"]
+    lines += ["", "| strike \\ reply | " + " | ".join(c["columns"]) + " |",
+              "|---" * (len(c["columns"]) + 1) + "|"]
+    lines += [f"| {name} | " + " | ".join(str(x) for x in m) + " |"
+              for name, m in zip(c["rows"], c["matrix"], strict=True)]
+    return "\n".join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    """``mimetic eval fight --data DIR [--cv subject] [--json OUT] [--no-cache] [--seed N]``
+    (``--seed``: the training seed)."""
+    if getattr(args, "cv", "subject") != "subject":
+        raise ConfigError(f"unknown --cv {args.cv!r}: expected subject", field="--cv")
+    seed = int(getattr(args, "seed", 0) or 0)
+    base = RealFightConfig()
+    cfg = replace(base, training=replace(base.training, seed=seed))
+    r = evaluate(args.data, cfg=cfg, cache=not getattr(args, "no_cache", False),
+                 progress=progress_bar)
+    print(format_tables(r))
+    print(f"({r['episodes']} strikes of {len(r['subjects'])} held-out subjects, "
+          f"{r['sim_s']:.0f} s simulated; wall {r['wall_s']:.0f} s)", file=sys.stderr)
+    if getattr(args, "json_out", None):
+        write_json(args.json_out, r)
+    return 0
+
