@@ -100,14 +100,19 @@ class SelfContactMonitor:
             k = self._keys[(g1, g2)] = f"{a}|{b}"
         return k
 
-    def check(self, qpos: np.ndarray) -> int:
-        """Pairs in contact at the physics configuration ``qpos``; counts accumulated."""
+    def _pose(self, qpos: np.ndarray) -> mujoco.MjData:
+        """The metric model placed at the physics configuration ``qpos`` (kinematics only)."""
         d = self.d
         if self._same:
             d.qpos[:] = qpos[:self.m.nq]
         else:
             d.qpos[self._dst] = qpos[self._src]
         mujoco.mj_kinematics(self.m, d)
+        return d
+
+    def check(self, qpos: np.ndarray) -> int:
+        """Pairs in contact at the physics configuration ``qpos``; counts accumulated."""
+        d = self._pose(qpos)
         mujoco.mj_collision(self.m, d)
         self.samples += 1
         n = d.ncon
@@ -129,12 +134,7 @@ class SelfContactMonitor:
 
     def pair_distance(self, qpos: np.ndarray, geom_a: str, geom_b: str) -> float:
         """Signed distance [m] between two named geoms at ``qpos`` (diagnostics, tests)."""
-        d = self.d
-        if self._same:
-            d.qpos[:] = qpos[:self.m.nq]
-        else:
-            d.qpos[self._dst] = qpos[self._src]
-        mujoco.mj_kinematics(self.m, d)
+        d = self._pose(qpos)
         obj = mujoco.mjtObj.mjOBJ_GEOM
         ga = mujoco.mj_name2id(self.m, obj, geom_a)
         gb = mujoco.mj_name2id(self.m, obj, geom_b)

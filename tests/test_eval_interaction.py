@@ -4,12 +4,12 @@ to training reported apart, the label map, argument errors; the DTW and reply pi
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import _require_dataset
 from mimetic_robot.interaction_data import class_name, load_label_map
 
 from mimetic.cli import main as cli_main
@@ -18,7 +18,6 @@ from mimetic.evaluation.interaction_reply import dtw_rms
 from mimetic.interaction.meta import MetaSpace
 from mimetic.interaction.relation import TwoPartyRecording
 from mimetic.mocap.registry import load_motion
-from mimetic.paths import data_root
 
 SETS = ("s01s02", "s01s03", "s06s03")
 TRAIN_SETS = ("s01s02", "s02s06", "s03s02", "s04s02", "s05s03", "s06s02")
@@ -48,13 +47,7 @@ def _run(argv: list[str], capsys) -> tuple[int, str, str]:
 def sbu() -> Path:
     """The SBU folder; the policy of conftest's ``dataset`` fixture, for module scope (the
     end-to-end run is shared by the tests): fail under CI when missing, else skip."""
-    root = data_root() / "sbu_kinect_interaction"
-    if not root.is_dir():
-        msg = f"external dataset 'sbu_kinect_interaction' not found at {root} (set MIMETIC_DATA)"
-        if os.environ.get("CI"):
-            pytest.fail(msg + " -- required when CI is set")
-        pytest.skip(msg)
-    return root
+    return _require_dataset("sbu_kinect_interaction")
 
 
 @pytest.fixture(scope="module")
