@@ -30,6 +30,7 @@ import time
 
 import mujoco
 import numpy as np
+from mimetic_benchmarks.step_planner import planner_times
 from mimetic_benchmarks.targets import Target, attach, format_assessment
 from mimetic_control.config import ControllerConfig, load_config
 from mimetic_control.loop import run_closed_loop
@@ -146,6 +147,7 @@ def run(quick: bool = False) -> dict:
         "mj_step_us": _mj_step_us(200 if quick else 2000),
     }
     out.update(_loop_vs_physics(3.0 if quick else 20.0, 1 if quick else 3))
+    out["step_planner"] = planner_times(load_config(), n=50 if quick else 500)  # issue 11
     out["quick"] = bool(quick)
     out["machine"] = {"python": platform.python_version(), "cpu_count": _cpus(),
                       "load_avg_1min": _load()}
@@ -179,6 +181,12 @@ def main(args: argparse.Namespace) -> int:
     c, cc = res["controller_tick_ms"], res["controller_tick_cpu_ms"]
     print(f"controller tick in the loop   : median {c['median']:.3f} ms, p99 {c['p99']:.3f} ms "
           f"(CPU time: median {cc['median']:.3f} ms, p99 {cc['p99']:.3f} ms)")
+    sp = res["step_planner"]
+    print(f"step planner (capture step QP): from double support median "
+          f"{sp['plan_from_double_ms']['median']:.3f} ms, p99 "
+          f"{sp['plan_from_double_ms']['p99']:.3f} ms; one step "
+          f"{sp['one_step_workspace_ms']['median']:.3f} ms (via qpsolvers "
+          f"{sp['one_step_qpsolvers_ms']['median']:.3f} ms)")
     reps = ", ".join(f"{r:.2f}" for r in res["loop_to_physics_reps"])
     print(f"closed loop / bare physics    : {res['loop_to_physics']:.2f}x (reps {reps}; CPU "
           f"time {res['loop_to_physics_cpu']:.2f}x), loop {res['loop_wall_s']:.2f} s vs "

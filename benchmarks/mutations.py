@@ -82,6 +82,10 @@ def _no_self_collision(c: dict[str, Any]) -> None:
     c["self_collision"]["enabled"] = False
 
 
+def _no_stepping(c: dict[str, Any]) -> None:
+    c["stepping"]["enabled"] = False
+
+
 def _zero_balance(c: dict[str, Any]) -> None:
     gains = [k for k in c["balance"] if k.endswith("_kp")]
     if not gains:
@@ -93,6 +97,8 @@ def _zero_balance(c: dict[str, Any]) -> None:
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation("self_collision_off", "self_collision.enabled: false (controller YAML)",
              CONFIG_FILE, _yaml_edit(_no_self_collision)),
+    Mutation("stepping_off", "stepping.enabled: false (controller YAML; issue 11)",
+             CONFIG_FILE, _yaml_edit(_no_stepping)),
     Mutation("balance_gains_zero", "every balance.*_kp gain 0 (trunk_kp, com_kp, capture_kp "
              "...; controller YAML)", CONFIG_FILE, _yaml_edit(_zero_balance)),
     Mutation("ruckig_bypassed", "RuckigSmoother.update returns the raw reference "

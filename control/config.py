@@ -159,6 +159,59 @@ class MetricsConfig(Config):
 
 
 @dataclass(frozen=True)
+class SteppingConfig(Config):
+    """Push recovery by stepping (:mod:`mimetic_control.stepping`): the trigger, the step
+    planner's timing, reach and QP weights (:mod:`mimetic_control.step_planner`), the swing of
+    a recovery step and the step back to guard."""
+
+    enabled: bool
+    trigger_margin_m: float = field(lo=-0.1, hi=0.05, unit="m", doc="step when the predicted "
+                                    "capture point is less than this inside the polygon")
+    predict_s: float = field(lo=0.0, hi=0.5, unit="s", doc="look-ahead of that prediction")
+    trigger_rate_mps: float = field(lo=0.0, hi=10.0, unit="m/s", doc="the capture point's "
+                                    "measured rate enters the prediction from this speed")
+    step_time_min_s: float = field(lo=0.02, hi=2.0, unit="s")
+    step_time_max_s: float = field(lo=0.02, hi=3.0, unit="s")
+    step_time_nominal_s: float = field(lo=0.02, hi=3.0, unit="s")
+    swing_speed_mps: float = field(gt=0.0, hi=10.0, unit="m/s", doc="T >= distance / this")
+    reach_forward_m: float = field(lo=0.0, hi=0.5, unit="m")
+    reach_backward_m: float = field(lo=0.0, hi=0.5, unit="m")
+    reach_outward_m: float = field(lo=0.0, hi=0.5, unit="m", doc="largest lateral distance")
+    reach_diagonal_m: float = field(lo=0.0, hi=1.0, unit="m", doc="|dx| + |dy - nominal|")
+    min_width_m: float = field(lo=0.0, hi=0.5, unit="m", doc="no crossing: lateral distance")
+    min_foot_gap_m: float = field(lo=0.0, hi=0.1, unit="m", doc="between the soles")
+    nominal_width_m: float = field(lo=0.0, hi=0.5, unit="m", doc="guard stance width")
+    max_steps: int = field(lo=1, hi=10, doc="recovery steps per push")
+    cop_fraction: float = field(lo=0.0, hi=1.0, doc="stance CoP toward the capture point")
+    capture_margin_m: float = field(lo=0.0, hi=0.05, unit="m")
+    capture_blend: float = field(lo=0.0, hi=0.5)
+    double_support_s: float = field(lo=0.0, hi=2.0, unit="s", doc="between two steps")
+    weight_capture: float = field(gt=0.0, hi=1e6)
+    weight_nominal: float = field(lo=0.0, hi=1e6)
+    weight_time: float = field(lo=0.0, hi=1e6)
+    replan_every: int = field(lo=0, hi=100, doc="re-plan the landing every n ticks (0: no)")
+    stance_load_fraction: float = field(lo=0.0, hi=0.5, doc="a foot carrying less of the "
+                                        "weight is not chosen to stand on")
+    clearance_m: float = field(lo=0.0, hi=0.2, unit="m", doc="recovery swing-foot height")
+    land_fraction: float = field(lo=0.05, hi=0.9, doc="part of the step spent descending")
+    return_step: bool
+    return_delay_s: float = field(lo=0.0, hi=5.0, unit="s")
+    return_swing_s: float = field(lo=0.05, hi=5.0, unit="s")
+    return_tolerance_m: float = field(lo=0.0, hi=0.2, unit="m")
+
+    def validate(self) -> tuple[str, str] | None:
+        if self.step_time_max_s <= self.step_time_min_s:
+            return ("step_time_max_s", f"must exceed step_time_min_s ({self.step_time_min_s} s)")
+        if not self.step_time_min_s <= self.step_time_nominal_s <= self.step_time_max_s:
+            return ("step_time_nominal_s", "must lie in [step_time_min_s, step_time_max_s]")
+        if self.min_width_m > self.reach_outward_m:
+            return ("min_width_m", f"must not exceed reach_outward_m ({self.reach_outward_m} m)")
+        if not self.min_width_m <= self.nominal_width_m <= self.reach_outward_m:
+            return ("nominal_width_m", "must lie in [min_width_m, reach_outward_m]")
+        return None
+
+
+@dataclass(frozen=True)
 class ControllerConfig(Config):
     """The whole controller configuration (root of default.yaml)."""
 
@@ -172,6 +225,7 @@ class ControllerConfig(Config):
     failsafe: FailSafe
     fall: Fall
     metrics: MetricsConfig
+    stepping: SteppingConfig
 
     @property
     def wbc_dt(self) -> float:

@@ -5,15 +5,19 @@ Per WBC tick (:meth:`WholeBodyController.step`):
 1. reference check (a NaN reference is counted and replaced by the last finite one), Ruckig
    smoothing (:mod:`mimetic_control.smoothing`);
 2. measurement check (a non-finite measurement is counted, the last safe command is held);
-3. support sequencing from the reference's ``support`` labels: phases ``double`` / ``shift`` /
+3. push recovery by stepping (:mod:`mimetic_control.stepping`): when the measured capture point
+   leaves the support polygon, a planned step; while it lasts the reference is replaced by the
+   guard pose (through the smoother) and its labels by the step's; at a recovery step's
+   touchdown the QP state is re-synchronised to the measured robot;
+4. support sequencing from the reference's ``support`` labels: phases ``double`` / ``shift`` /
    ``single`` / ``land`` / ``settle``, the leg posture held or blended around a lift, the swing
    foot and landing targets (:mod:`mimetic_control.support`);
-4. targets: CoM = phase's nominal point + balance correction from the measured CoM / capture
+5. targets: CoM = phase's nominal point + balance correction from the measured CoM / capture
    point (:mod:`mimetic_control.balance`), trunk orientation against the measured tilt,
    posture = smoothed reference, swing foot = the reference's foot pose relative to the stance
    foot (forward kinematics of the reference on a second placo model), lifted to at least
    ``support.swing_clearance_m``;
-5. QP solve (:mod:`mimetic_control.wbc`); the result goes through the fail-safe
+6. QP solve (:mod:`mimetic_control.wbc`); the result goes through the fail-safe
    (:mod:`mimetic_control.failsafe`); on failure the last safe command is held and the QP is
    re-synchronised to the measured state.
 
@@ -36,6 +40,7 @@ from mimetic_control.geometry import signed_margin
 from mimetic_control.measurement import Measurement
 from mimetic_control.reference import SUPPORT_LABELS
 from mimetic_control.smoothing import RuckigSmoother
+from mimetic_control.stepping import StepRecovery
 from mimetic_control.support import SupportSchedule
 from mimetic_control.wbc import SIDES, WBCProblem, build_wbc, set_posture, solve_wbc
 from mimetic_robot import model as robot_model
@@ -95,6 +100,7 @@ class WholeBodyController:
                                        sm.max_jerk)
         self.balance = BalanceFeedback(cfg)
         self.schedule = SupportSchedule(cfg, self.prob, self.ref_robot, self.balance.omega)
+        self.recovery = StepRecovery(cfg, self.schedule, self.balance.omega)
         lo, hi = robot_model.joint_limits()
         self.failsafe = FailSafe(robot_model.STAND_POSE, lo, hi,
                                  cfg.failsafe.max_command_step_rad,
@@ -111,6 +117,7 @@ class WholeBodyController:
         p.robot.state.q = q
         p.robot.update_kinematics()
         self.schedule.reset()
+        self.recovery.reset()
         self.t = 0.0
         self.com_offset = np.asarray(p.robot.com_world())[:2] - self._feet_center(SIDES)
         self.com_nominal = np.asarray(p.robot.com_world())[:2].copy()
@@ -123,6 +130,7 @@ class WholeBodyController:
         self.ddq_ref = np.zeros(robot_model.N_JOINTS)
         self.q_smooth = robot_model.STAND_POSE.copy()
         self.failsafe.q_safe = robot_model.STAND_POSE.copy()
+        self._zero = np.zeros(robot_model.N_JOINTS)
         self.last_ok = True
         self._ref_q = np.array(self.ref_robot.state.q, dtype=float)
         self._q_ref_seen: object = None
@@ -138,10 +146,18 @@ class WholeBodyController:
 
     def resync(self, meas: Measurement) -> None:
         """Re-synchronise the QP state to the measured robot (after a failed solve)."""
+        self._sync_plan(meas)
+        # hard foot tasks restart satisfied at the re-synchronised feet
+        self.schedule.restart_feet()
+        self.failsafe.stats.resyncs += 1
+
+    def _sync_plan(self, meas: Measurement, sides: tuple[str, ...] | None = None) -> None:
+        """The placo state = the measured robot, placed at the planned support feet (default:
+        the feet in support now)."""
         p = self.prob
         q = np.array(p.robot.state.q, dtype=float)
         # express the measured robot in the planned world: align the measured support feet
-        sides = self.schedule.sides()
+        sides = self.schedule.sides() if sides is None else sides
         offset = np.zeros(3)
         offset[:2] = self._feet_center(sides) - np.mean(
             [meas.foot_pos[s][:2] for s in sides], axis=0)
@@ -151,9 +167,6 @@ class WholeBodyController:
         q[p.q_idx] = meas.q
         p.robot.state.q = q
         p.robot.update_kinematics()
-        # hard foot tasks restart satisfied at the re-synchronised feet
-        self.schedule.restart_feet()
-        self.failsafe.stats.resyncs += 1
 
     def _update_ref_robot(self) -> None:
         r = self.ref_robot
@@ -186,7 +199,13 @@ class WholeBodyController:
         fl = p.feet["left"].T_world_frame.tolist()
         fr = p.feet["right"].T_world_frame.tolist()
         off = self.com_offset.tolist()
-        if single:
+        if single and sched.step is not None and self.recovery.state == "stepping":
+            # a recovery step: toward the middle of the stance foot and the landing point
+            st_T = fl if stance == "left" else fr
+            tgt = sched.step.target
+            desired = np.array([0.5 * (st_T[0][3] + float(tgt[0, 3])) + off[0],
+                                0.5 * (st_T[1][3] + float(tgt[1, 3]))])
+        elif single:
             # over the stance sole's centre (sagittal offset as at STAND_POSE), a few mm inward
             st_T = fl if stance == "left" else fr
             w = 0.003 if stance == "left" else -0.003
@@ -280,16 +299,30 @@ class WholeBodyController:
         if label not in SUPPORT_LABELS:
             raise DataFormatError(f"unknown support label {label!r} at t = {t:.3f} s: expected "
                                   f"one of {', '.join(SUPPORT_LABELS)}", field="support")
-        self.q_smooth = self.smoother.update(q_ref, self.dq_ref, self.ddq_ref)
+        rec = self.recovery
+        finite = meas.finite()
+        if finite:
+            rec.update(t, meas, label)
+        if rec.holding:  # the pattern abandoned for a recovery: the guard pose, smoothed
+            self.q_smooth = self.smoother.update(robot_model.STAND_POSE, self._zero,
+                                                 self._zero)
+        else:
+            self.q_smooth = self.smoother.update(q_ref, self.dq_ref, self.ddq_ref)
+        label = rec.label(label)
         self._update_ref_robot()
 
-        if not meas.finite():
+        if not finite:
             fs.nan()
             q, ok = fs.accept(None)
             self.last_ok = ok
             return q
 
         self.schedule.update(t, label, meas, self.q_smooth)
+        if self.schedule.resync_request:  # a recovery step landed: the plan = the robot again
+            self._sync_plan(meas, (self.schedule.stance,))
+            self.schedule.replant()
+            self.com_nominal = np.asarray(self.prob.robot.com_world())[:2].copy()
+            self.com_vel_nominal = np.zeros(2)
         self._set_targets(meas)
         q_new: np.ndarray | None
         try:

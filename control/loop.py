@@ -7,7 +7,9 @@
   ``None`` (no decision ready: late) or -- with ``realtime_decisions`` -- a call slower than
   the period (wall clock) means the last reference is reused (a late answer is applied at the
   next decision tick). A call that *raises* is counted (``decision_errors``, the first message
-  in ``first_decision_error``) and the last reference is reused; a support label other than
+  in ``first_decision_error``) and the last reference is reused; a source with a true
+  ``finished`` attribute (a live stream that has ended) ends the run at that decision tick
+  (``ended_by_reference_s``); a support label other than
   ``double``/``left``/``right`` raises :class:`~mimetic.errors.DataFormatError`;
 - every WBC tick the measured state is read (:mod:`mimetic_control.measurement`), the
   controller computes the joint targets, they go to the position servos (``ctrl``);
@@ -147,6 +149,7 @@ def run_closed_loop(
     decision_period = cfg.rates.decision_period_s
     wall0, cpu0 = clock(), cpu()
     sim_t = 0.0
+    ended_at: float | None = None
     for k in range(n_ticks):
         t = k * wbc_dt
         sensors.read(d, meas)
@@ -177,6 +180,11 @@ def run_closed_loop(
                 else:
                     q_ref, label = np.asarray(out[0], dtype=float), str(out[1])
                     new_decision = True
+            # a source whose input has ended (a live stream that stopped: BYE or its stop
+            # timeout) ends the run here; metrics say when (``ended_by_reference_s``)
+            if getattr(reference, "finished", False):
+                ended_at = t
+                break
         # -- WBC tick
         t0, c0 = clock(), cpu()
         q_cmd = ctrl.step(t, q_ref, label, meas, new_decision=new_decision)
@@ -220,7 +228,13 @@ def run_closed_loop(
     metrics["decision_errors"] = errors
     metrics["first_decision_error"] = first_error
     metrics["late_decisions"] = late
+    metrics["ended_by_reference_s"] = ended_at
     metrics["aborted_lifts"] = sched.aborted_lifts
     metrics["emergency_landings"] = sched.emergency_landings
+    rcv = ctrl.recovery  # push recovery by stepping (mimetic_control.stepping)
+    metrics["recovery_triggers"] = rcv.triggers
+    metrics["recovery_steps"] = rcv.steps
+    metrics["return_steps"] = rcv.return_steps
+    metrics["unrecovered_pushes"] = rcv.unrecovered
     metrics["smoother_errors"] = ctrl.smoother.errors
     return RunResult(metrics=metrics, recorder=rec, controller=ctrl, q_cmd_log=log)

@@ -13,7 +13,10 @@ lift-off placement (ended early when the foot's contact force exceeds ``touchdow
 ``settle``: foot hard again at its current planned pose, its target blended to the flat landing
 pose, polygon of both soles, CoM back to the centre for ``settle_time_s`` -> ``double``. A shift
 that does not reach the stance foot within ``shift_timeout_s`` is abandoned
-(``aborted_lifts``). (All of these are fields of the ``support`` section of
+(``aborted_lifts``). A :class:`~mimetic_control.scripted_step.ScriptedStep` (push recovery,
+the step back to guard; :meth:`~SupportSchedule.begin_step`) replaces the reference's swing foot
+and landing pose: at once from any phase, or after the weight shift. (All of these are fields
+of the ``support`` section of
 :class:`~mimetic_control.config.ControllerConfig`; times [s], lengths [m], forces [N].)
 
 Leg posture: in ``single``/``land`` the legs follow the reference only while its label still asks
@@ -40,18 +43,19 @@ import placo
 from mimetic_control.config import ControllerConfig
 from mimetic_control.geometry import signed_margin
 from mimetic_control.measurement import Measurement
+from mimetic_control.scripted_step import (
+    ScriptedStep,
+    descent_pose,
+    smoothstep,
+    swing_pose,
+    tilt_compensated,
+)
 from mimetic_control.wbc import SIDES, WBCProblem
 from mimetic_robot import model as robot_model
 
 OTHER = {"left": "right", "right": "left"}
 PHASE_CODES = {"double": 0, "shift": 1, "single": 2, "land": 3, "settle": 4}
 LEGS = slice(0, 12)  # leg joints in JOINT_NAMES order
-
-
-def smoothstep(s: float) -> float:
-    """Smooth 0 -> 1 ramp of the phase fraction ``s`` (clipped to [0, 1])."""
-    s = min(max(s, 0.0), 1.0)
-    return s * s * (3.0 - 2.0 * s)
 
 
 def flatten(T: np.ndarray) -> np.ndarray:
@@ -89,6 +93,7 @@ class SupportSchedule:
         self.aborted_lifts = 0
         self.emergency_landings = 0
         self.land_time = cfg.support.land_time_s
+        self.land_clearance = cfg.support.swing_clearance_m
 
     def reset(self) -> None:
         """Both feet in support at their current placo poses (flattened), phase ``double``."""
@@ -105,12 +110,17 @@ class SupportSchedule:
         self.label = "double"
         self.lift_rel: np.ndarray | None = None
         self.plant: tuple[str, np.ndarray, np.ndarray] | None = None
+        self.plant_b: tuple[str, np.ndarray, np.ndarray] | None = None
+        self.resync_request = False
         self.shift_q: np.ndarray | None = None
         self.land_from: np.ndarray | None = None
         self.land_to: np.ndarray | None = None
         self.swing_target: np.ndarray | None = None
         self.stance_legs: np.ndarray | None = None
         self.settle_legs: np.ndarray | None = None
+        self.meas = Measurement()
+        self.step: ScriptedStep | None = None          # the scripted step in progress
+        self.pending_step: ScriptedStep | None = None  # ... after the weight shift
 
     def sides(self) -> tuple[str, ...]:
         """Feet currently carrying the robot (hard foot tasks)."""
@@ -129,6 +139,7 @@ class SupportSchedule:
         transitions, then (in ``settle``) the planted foot's target blend."""
         self.t = t
         self.label = label
+        self.meas = meas
         self._update_phase(label, meas, q_smooth)
         if self.phase == "settle":
             self._update_plant()
@@ -139,12 +150,21 @@ class SupportSchedule:
         the stance, blended back to the reference during ``settle``."""
         sc = self.cfg.support
         q_post = q_smooth
-        if self.phase == "shift" and self.shift_q is not None:
+        if self.phase == "shift" and self.pending_step is not None:
+            # the shift before a step back to guard: from a wide stance the legs must bend
+            q_post = q_smooth.copy()
+            q_post[LEGS] = self.prob.joints()[LEGS]
+        elif self.phase == "shift" and self.shift_q is not None:
             # the swing leg keeps its posture from the start of the shift until lift-off: the
             # reference already lifts it, but the foot is still a hard contact
             q_post = q_smooth.copy()
             legs = slice(6, 12) if self.stance == "left" else slice(0, 6)
             q_post[legs] = self.shift_q[legs]
+        elif self.phase in ("single", "land") and self.step is not None:
+            # a scripted step: the legs' posture = the plan's own (no pull to the reference)
+            q_post = q_smooth.copy()
+            q_post[LEGS] = self.prob.joints()[LEGS]
+            self.settle_legs = q_post[LEGS].copy()
         elif self.phase in ("single", "land"):
             # the legs follow the reference only while it asks for this single support: once
             # its label has left the stance (the pattern ends, or a switch cut it), its legs
@@ -172,19 +192,27 @@ class SupportSchedule:
         ``single``, the descent to the landing pose in ``land``."""
         sc = self.cfg.support
         p = self.prob
-        if self.phase == "single":
+        if self.phase == "single" and self.step is not None:
+            T = self._tilt_compensated(swing_pose(self.step, self.t))
+            self.swing_target = T
+            p.feet[self.step.side].T_world_frame = T
+        elif self.phase == "single":
             sw = OTHER[self.stance]
             T = self._reference_swing(self.stance)
             T[2, 3] = max(T[2, 3], sc.swing_clearance_m + 0.01)
             self.swing_target = T
             p.feet[sw].T_world_frame = T
+        elif self.phase == "land" and self.step is not None:
+            # a scripted step presses on into the floor until the contact is felt
+            T = descent_pose(self.step, self.t - self.phase_t0)
+            p.feet[self.step.side].T_world_frame = self._tilt_compensated(T)
         elif self.phase == "land":
             sw = OTHER[self.stance]
             s = smoothstep((self.t - self.phase_t0) / self.land_time)
             T = self.land_to.copy()
             T[:3, 3] = (1 - s) * self.land_from[:3, 3] + s * self.land_to[:3, 3]
             # stay above the floor until the last part of the descent
-            T[2, 3] = max(T[2, 3], (1 - s) * sc.swing_clearance_m)
+            T[2, 3] = max(T[2, 3], (1 - s) * self.land_clearance)
             p.feet[sw].T_world_frame = T
 
     def restart_feet(self) -> None:
@@ -204,6 +232,41 @@ class SupportSchedule:
         if self.phase == "double" and self.plant is not None:
             self._enter("settle")  # run the blend of the feet targets
         p.set_polygon(p.support_polygon(sides))
+
+    def _tilt_compensated(self, T: np.ndarray) -> np.ndarray:
+        """:func:`~mimetic_control.scripted_step.tilt_compensated` with the stance foot and
+        the trunk as planned and as measured now."""
+        st, meas = self.stance, self.meas
+        if st is None or st not in meas.foot_pos:
+            return T
+        T_bm = np.eye(4)
+        T_bm[:3, :3] = meas.base_rot
+        T_bm[:3, 3] = meas.base_pos
+        return tilt_compensated(T, np.asarray(self.prob.feet[st].T_world_frame),
+                                meas.foot_pos[st], np.asarray(self.prob.robot.get_T_world_frame(
+                                    robot_model.TRUNK_FRAME)), T_bm)
+
+    def begin_step(self, step: ScriptedStep, *, shift: bool = False) -> None:
+        """Take ``step`` now (push recovery: from any phase, no weight shift first -- the
+        swing foot is released at once) or, ``shift``, after the usual weight shift onto the
+        other foot (the caller's label then asks for that single support)."""
+        if shift:
+            self.pending_step = step
+            return
+        p = self.prob
+        st = OTHER[step.side]
+        self.plant = self.plant_b = None  # planted feet keep their current hard targets
+        if not (self.phase in ("single", "land") and self.stance == st):
+            p.set_foot_support(step.side, False)
+        step.t0 = self.t
+        step.start = np.asarray(p.feet[step.side].T_world_frame).copy()
+        self.stance = st
+        self.step = step
+        self.pending_step = None
+        self.stance_legs = None
+        self.settle_legs = None
+        p.set_polygon(step.polygon if step.polygon is not None else p.support_polygon((st,)))
+        self._enter("single")
 
     # ------------------------------------------------------------------ phases
     def _enter(self, phase: str) -> None:
@@ -259,9 +322,22 @@ class SupportSchedule:
                 self.swing_target = np.asarray(p.feet[sw].T_world_frame).copy()
                 self.stance_legs = None
                 self._enter("single")
+                if self.pending_step is not None and self.pending_step.side == sw:
+                    self.step, self.pending_step = self.pending_step, None
+                    self.step.t0 = self.t
+                    self.step.start = self.swing_target.copy()
             elif dt_phase > sc.shift_timeout_s:
                 self.aborted_lifts += 1
+                self.pending_step = None  # a step back to guard waiting for it is dropped
                 self._enter("settle")
+        elif self.phase == "single" and self.step is not None:
+            if dt_phase >= self.step.swing_s:
+                self.land_from = np.asarray(p.robot.get_T_world_frame(
+                    robot_model.FOOT_FRAMES[self.step.side])).copy()
+                self.land_to = self.step.target.copy()
+                self.land_time = self.step.land_s
+                self.land_clearance = self.step.clearance_m
+                self._enter("land")
         elif self.phase == "single":
             emergency = self._capture_margin(meas) < -sc.emergency_capture_margin_m
             if emergency or (label != self.stance and dt_phase >= sc.min_single_s):
@@ -270,13 +346,16 @@ class SupportSchedule:
                     p.robot.get_T_world_frame(robot_model.FOOT_FRAMES[sw])).copy()
                 self.land_to = self._landing_pose()
                 self.land_time = sc.emergency_land_time_s if emergency else sc.land_time_s
+                self.land_clearance = sc.swing_clearance_m
                 self.emergency_landings += int(emergency)
                 self._enter("land")
         elif self.phase == "land":
             sw = OTHER[self.stance]
-            touched = dt_phase >= 0.5 * self.land_time and \
+            early = 0.5 if self.step is None else 0.2
+            touched = dt_phase >= early * self.land_time and \
                 meas.foot_force.get(sw, 0.0) >= sc.touchdown_force_n
-            if dt_phase >= self.land_time or touched:
+            late = self.land_time * (1.0 if self.step is None else 2.0)
+            if dt_phase >= late or touched:
                 # plant the foot where the plan has it now (a hard task must start satisfied:
                 # with velocity limits a jump of the target would be infeasible), then move the
                 # target to the flat landing pose during settle
@@ -287,6 +366,8 @@ class SupportSchedule:
                 p.feet[sw].T_world_frame = T_now
                 p.set_foot_support(sw, True)
                 p.set_polygon(p.support_polygon(SIDES))
+                self.resync_request = self.step is not None and self.step.recovery
+                self.step = None
                 self._enter("settle")
         elif self.phase == "settle" and dt_phase >= sc.settle_time_s:
             self._finish_plant()
@@ -294,21 +375,36 @@ class SupportSchedule:
             self._enter("double")
 
     def _finish_plant(self) -> None:
-        if self.plant is not None:
-            side, _, T_to = self.plant
-            self.prob.feet[side].T_world_frame = T_to
-            self.plant = None
+        for pl in (self.plant, self.plant_b):
+            if pl is not None:
+                side, _, T_to = pl
+                self.prob.feet[side].T_world_frame = T_to
+        self.plant = self.plant_b = None
 
     def _update_plant(self) -> None:
         """Blend a just-planted foot's hard target to its flat landing pose."""
-        if self.plant is None:
-            return
-        side, T_from, T_to = self.plant
         half = max(0.5 * self.cfg.support.settle_time_s, self.cfg.wbc_dt)
         s = smoothstep((self.t - self.phase_t0) / half)
-        self.prob.feet[side].T_world_frame = placo.interpolate_frames(T_from, T_to, s)
+        for pl in (self.plant, self.plant_b):
+            if pl is not None:
+                side, T_from, T_to = pl
+                self.prob.feet[side].T_world_frame = placo.interpolate_frames(T_from, T_to, s)
         if s >= 1.0:
-            self.plant = None
+            self.plant = self.plant_b = None
+
+    def replant(self) -> None:
+        """After a scripted step's touchdown and the re-synchronisation of the QP state to the
+        measured robot: both feet's hard targets restart where the re-synchronised feet are,
+        and blend to their flat placements on the floor during ``settle``."""
+        p = self.prob
+        plants = []
+        for s in SIDES:
+            T_now = np.asarray(p.robot.get_T_world_frame(robot_model.FOOT_FRAMES[s])).copy()
+            p.feet[s].T_world_frame = T_now
+            plants.append((s, T_now, flatten(T_now)))
+        self.plant, self.plant_b = plants
+        self.resync_request = False
+        p.set_polygon(p.support_polygon(SIDES))
 
     def _landing_pose(self) -> np.ndarray:
         """Where the swing foot lands: back at its lift-off placement relative to the stance

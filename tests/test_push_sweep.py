@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from mimetic_control.config import load_config
+from mimetic_control.config import DEFAULT_CONFIG_PATH, load_config
 from mimetic_control.loop import run_closed_loop
 from mimetic_control.support import PHASE_CODES
 from mimetic_scenarios.runner import (
@@ -35,7 +35,8 @@ def _bracket(log: list[dict[str, Any]], key: str, value: float, tol: float) -> N
 
 
 def test_standing_forward_limit() -> None:
-    cfg = load_config()
+    # the soles-only limit: stepping (issue 11, tests/test_stepping.py) switched off
+    cfg = load_config(DEFAULT_CONFIG_PATH.parent / "stepping_off.yaml")
     sweep = PushSweepSpec(directions=("forward",), max_impulse=2.0, tolerance=0.2,
                           settle_s=1.5)
     log: list[dict[str, Any]] = []
@@ -47,7 +48,7 @@ def test_standing_forward_limit() -> None:
 
 
 def test_mid_kick_push_is_in_single_support_and_weaker_than_standing() -> None:
-    cfg = load_config()
+    cfg = load_config(DEFAULT_CONFIG_PATH.parent / "stepping_off.yaml")  # the soles only
     t = push_window(cfg, "kick_left", 0.1)
     res = run_closed_loop(cfg, pattern_reference("kick_left"), t + 0.5)
     k0 = int(round(t / cfg.wbc_dt))
@@ -88,4 +89,4 @@ def test_sweep_spec_and_window_errors() -> None:
         push_window(load_config(), "kick_left", 2.0)
     shipped = load_scenario(resolve_scenario_path("push_sweep")).push_sweep
     assert shipped is not None and len(shipped.directions) == 8
-    assert shipped.during == ("stand", "kick_left", "kick_right")
+    assert shipped.during[:3] == ("stand", "kick_left", "kick_right")

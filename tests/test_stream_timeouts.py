@@ -179,9 +179,10 @@ def test_stream_stopping_mid_run_ends_and_is_counted(tmp_path: Path,
     assert st["timeouts"] == 1 and st["end_reason"] == "timeout" and st["stop_s"] == 2.0
     assert 1.4 < st["ended_s"] < 1.8 and st["frames_in"] == 50
     assert st["receiver"]["frames_accepted"] == 50 and st["receiver"]["rejected_total"] == 0
-    assert m["fell"] is False and m["sim_time_s"] == pytest.approx(6.0, abs=0.05)
-    # after the stream stopped the rest of the run is the standing robot, simulated unpaced
-    print(f"stream ended at {st['ended_s']:.2f} s of 6 s simulated; loop rtf {m['rtf']:.2f}")
+    # the run ends at the first decision tick after the stream was marked ended
+    assert m["fell"] is False and m["ended_by_reference_s"] is not None
+    assert st["ended_s"] - 0.05 <= m["ended_by_reference_s"] <= st["ended_s"] + 0.1
+    assert m["sim_time_s"] == pytest.approx(m["ended_by_reference_s"], abs=0.02)
 
 
 @pytest.mark.parametrize("value", ["nan", "-1", "inf", "1e12", "0"])

@@ -74,3 +74,37 @@ metrics:
   torque_saturation_frac: 0.99
   self_contact_tolerance_m: 0.001 # [m] any two non-adjacent robot bodies closer than this
                                   # (all pairs, checked every WBC tick) count as a self-contact
+
+stepping:                   # push recovery by stepping (mimetic_control.stepping)
+  enabled: true
+  trigger_margin_m: -0.01   # step when the predicted capture point is less than this inside
+  predict_s: 0.05           # ... the support polygon, predicted this far ahead [s]
+  trigger_rate_mps: 0.4     # ... also from its measured rate, when that is faster (a push)
+  step_time_min_s: 0.12     # step duration bounds (lift-off to touchdown) [s]
+  step_time_max_s: 0.5
+  step_time_nominal_s: 0.2
+  swing_speed_mps: 1.0      # the step lasts at least swing distance / this
+  reach_forward_m: 0.1      # landing relative to the stance foot: forward,
+  reach_backward_m: 0.1     # ... backward,
+  reach_outward_m: 0.2      # ... sideways (centre to centre),
+  reach_diagonal_m: 0.16    # ... |dx| + |dy - nominal_width_m| (the corners)
+  min_width_m: 0.06         # no crossing: at least this far to its own side
+  min_foot_gap_m: 0.025     # soles at least this far apart (self-collision)
+  nominal_width_m: 0.112    # the guard stance
+  max_steps: 3              # recovery steps per push
+  cop_fraction: 0.5         # the stance CoP assumed this far toward the capture point
+  capture_margin_m: 0.005   # captured: the capture point this far inside after touchdown
+  capture_blend: 0.0        # 0: aim the capture point at the new foot (0.5: between the feet)
+  double_support_s: 0.05    # between two recovery steps
+  weight_capture: 1.0       # QP weights: capture point at touchdown,
+  weight_nominal: 0.05      # ... landing near the guard stance,
+  weight_time: 0.001        # ... duration near step_time_nominal_s
+  replan_every: 1           # re-plan the landing during the swing every n ticks (0: never)
+  stance_load_fraction: 0.2 # a foot carrying less than this of the weight is not stood on
+  clearance_m: 0.02         # recovery swing-foot height [m]
+  land_fraction: 0.3        # part of the step spent descending
+  return_step: false        # afterwards step back to guard (true: not robust yet, see notes);
+                            # false: a re-centred stance where the feet landed
+  return_delay_s: 0.3       # ... after this long in double support [s]
+  return_swing_s: 0.4
+  return_tolerance_m: 0.01  # ... unless the foot is within this of its guard placement

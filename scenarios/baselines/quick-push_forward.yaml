@@ -11,4 +11,4 @@ quick: true
 push_sweep: {directions: [forward], during: [stand], max_impulse: 2, tolerance: 0.1, push_time: 1, duration: 0.1, settle_s: 1.5}
 counters: []  # none checked
 figures:
-  - {metric: push_limit_Ns.forward, value: 1.3125, worse: lower, rel: 0.1, abs: 0.15}
+  - {metric: push_limit_Ns.forward, value: 2, worse: lower, rel: 0.1, abs: 0.15}
