@@ -268,8 +268,9 @@ class MetricsRecorder:
         out.update(self.extra)
         return out
 
-    def plot(self, path: str | Path) -> None:
-        """PNG of CoM/CoP margin, tilt, support phase and tracking error over time."""
+    def plot(self, path: str | Path, *, title: str | None = None) -> None:
+        """PNG of CoM/CoP margin, tilt, support phase and tracking error over time; ``title``
+        names what was run (scenario, seed)."""
         import matplotlib
 
         self.finalize()
@@ -293,7 +294,13 @@ class MetricsRecorder:
         ax[3].plot(t, self.track_err[sl])
         ax[3].set_ylabel("tracking RMS [rad]")
         ax[3].set_xlabel("time [s]")
-        fig.tight_layout()
+        fig.suptitle(f"stability traces: {title}" if title else "stability traces")
+        fig.text(0.01, 0.005, "margin: signed distance of the CoM ground projection (CoP: of "
+                 "the centre of pressure) to the edge of the support polygon, > 0 inside; tilt: "
+                 "trunk from vertical;\nphase: the support state machine; tracking: RMS of "
+                 "the measured joints against the smoothed reference.", fontsize=7,
+                 color="0.3", va="bottom")
+        fig.tight_layout(rect=(0, 0.04, 1, 1))
         fig.savefig(path, dpi=90)
         plt.close(fig)
 

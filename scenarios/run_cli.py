@@ -51,6 +51,7 @@ from mimetic.outputs import (
     write_json,
 )
 from mimetic.paths import data_root
+from mimetic.progress import progress
 
 __all__ = ["main", "RUN_FILES", "run_inputs"]
 
@@ -159,17 +160,26 @@ def _closed_loop(args: argparse.Namespace, spec: ScenarioSpec, cfg: Any, path: P
         viewer = PassiveViewer()
         callbacks.append(viewer)
 
+    total = spec.duration_s if args.duration is None else float(args.duration)
+    bar = progress(total=round(total, 2), desc=f"{spec.name}: simulated",
+                   unit="s", bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}]")
+    shown = [0.0]
+
     def frame(m: Any, d: Any) -> None:
         for cb in callbacks:
             cb(m, d)
+        bar.update(round(float(d.time) - shown[0], 3))  # simulated time since the last frame
+        shown[0] = float(d.time)
 
     ok = False
     try:
         res = run_scenario(spec, args.seed, duration=args.duration, cfg=cfg,
-                           scenario_path=path, frame_callback=frame if callbacks else None,
+                           scenario_path=path,
+                           frame_callback=frame if callbacks or not bar.disable else None,
                            session=session)
         ok = True
     finally:
+        bar.close()
         if session is not None:
             session.close()
         close_video(video, keep=ok)
@@ -177,7 +187,7 @@ def _closed_loop(args: argparse.Namespace, spec: ScenarioSpec, cfg: Any, path: P
             viewer.close()
     m = {**res.metrics, "status": "ok"}
     with staged_files(out) as stage:
-        res.recorder.plot(stage / "traces.png")
+        res.recorder.plot(stage / "traces.png", title=f"{spec.name}, seed {args.seed}")
         if session is not None:  # imitation_timeline.json / .png: recognised and performed
             res.imitation.write(stage, title=f"{spec.name}: {session.source}")
     write_json(out / "metrics.json", m)  # last: "ok" once everything else is in place

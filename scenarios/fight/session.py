@@ -161,7 +161,7 @@ def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: Controlle
     m["status"] = "ok"
     log = run.reference.log.arrays()
     with staged_files(out) as stage:
-        run.result.recorder.plot(stage / "traces.png")
+        run.result.recorder.plot(stage / "traces.png", title=f"virtual fight, seed {seed}")
         plot_fight_timeline(log, m["per_attack"], model, run.reference.player.history,
                             stage / "fight_timeline.png", hits=run.hits,
                             t_end=float(m["sim_time_s"]), title=f"virtual fight, seed {seed}")
