@@ -24,6 +24,7 @@ from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 from mimetic_scenarios.sweep import ray_session
 
 from mimetic.outputs import write_json
+from mimetic.progress import progress
 
 SINGLE_SUPPORT = ("kick_left", "kick_right", "leg_guard")
 DEFAULT = ("guard", "punch_left", "punch_right", "duck", "leg_guard", "kick_left",
@@ -70,7 +71,13 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(n, s, a.duration) for n in a.names for s in range(a.seeds)]
     with ray_session(a.address, a.jobs):
         remote = ray.remote(num_cpus=1)(_one)
-        results = ray.get([remote.remote(job) for job in jobs])
+        refs = [remote.remote(job) for job in jobs]
+        with progress(total=len(refs), desc="batch: runs", unit="run") as bar:
+            pending = list(refs)
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                bar.update(len(done))
+        results = ray.get(refs)
     table: dict[str, Any] = {}
     for n in a.names:
         rs = [r for r in results if r["scenario"] == Path(n).stem or r["scenario"] == n]
