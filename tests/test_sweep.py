@@ -107,7 +107,7 @@ def test_tiny_sweep_table_matches_the_runs(tiny: tuple[Path, int, str]) -> None:
     lim = load_scenario(SWEEPS / "scenarios" / "tiny_push_limit.yaml").push_sweep
     want = push_sweep(apply_overrides(load_config(), {"balance.com_kp": 0.0}), lim)["forward"]
     assert float(by["0.0", "tiny_push_limit", "0"]["push_limit_forward_Ns"]) == want
-    assert 0.0 < want < 2.0  # found by bisection, not the bounds
+    assert 0.0 < want < lim.max_impulse  # found by bisection, not the bounds
     for f in ("fell", "min_com_margin_m", "max_tilt_deg"):
         assert (out / "plots" / f"{f}__balance.com_kp.png").stat().st_size > 1000
     assert (out / "overview.png").exists() and (out / "summary.md").exists()
@@ -119,8 +119,9 @@ def test_tiny_sweep_table_matches_the_runs(tiny: tuple[Path, int, str]) -> None:
 def test_failing_runs_are_listed_with_their_seeds(tiny: tuple[Path, int, str]) -> None:
     out, _, stdout = tiny
     fails = _rows(out / "failures.csv")
-    got = sorted((r["balance.com_kp"], Path(r["scenario"]).stem, r["seed"], r["failed"])
-                 for r in fails)
+    # the first reason is the fall (a falling robot may also break counters on the way down)
+    got = sorted((r["balance.com_kp"], Path(r["scenario"]).stem, r["seed"],
+                  r["failed"].split(";")[0]) for r in fails)
     assert got == sorted((v, "tiny_big_push", s, "fell") for v in ("0.0", "0.6")
                          for s in ("0", "1"))
     for v in ("0.0", "0.6"):
