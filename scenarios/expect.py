@@ -73,7 +73,7 @@ class ExpectSpec(Config):
     fell: bool | None = field(False, doc="expected value of 'fell'")
     # counters: maximum allowed (None: not checked)
     self_contacts: int | None = _count(0, "robot-robot contacts")
-    self_contact_steps: int | None = _count(None, "physics steps with a self-contact")
+    self_contact_steps: int | None = _count(None, "WBC ticks with a self-contact")
     joint_limit_violations: int | None = _count(0, "(tick, joint) samples beyond a limit")
     nan_count: int | None = _count(0, "non-finite references / measurements")
     qp_failures: int | None = _count(0, "failed QP solves")
