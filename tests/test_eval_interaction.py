@@ -5,16 +5,20 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import _require_dataset
-from mimetic_robot.interaction_data import class_name, load_label_map
+from mimetic_robot.interaction_data import class_name, load_label_map, load_recordings
 
 from mimetic.cli import main as cli_main
 from mimetic.errors import ConfigError, DataFormatError
+from mimetic.evaluation.interaction import evaluate_interaction, folds_by_group
 from mimetic.evaluation.interaction_reply import dtw_rms
+from mimetic.evaluation.interaction_route import RouteSettings, SymbolRoute, with_states
+from mimetic.evaluation.interaction_select import DEFAULT_GRID, select_route
 from mimetic.interaction.meta import MetaSpace
 from mimetic.interaction.relation import TwoPartyRecording
 from mimetic.mocap.registry import load_motion
@@ -88,6 +92,49 @@ def test_cv_sets_runs_end_to_end_and_writes_the_figures(cv_result):
                                    "shaking_hands", "exchanging", "punching"}
     # two training sets per fold: well above chance (1/7) all the same
     assert r["accuracy"] > 2 / 7 and r["reply_classifier"]["accuracy_on_real"] > 2 / 7
+    assert r["reply_accuracy_real"] == r["reply_classifier"]["accuracy_on_real"]
+    # the settings each fold chose inside its training folds, and how often each was chosen
+    grid = [dict(g) for g in DEFAULT_GRID]
+    assert r["selection"]["grid"] == grid
+    assert sum(c["folds"] for c in r["selection"]["chosen"]) == len(SETS)
+    for f in r["per_fold"]:
+        assert set(f["selected"]) == {k for g in grid for k in g}
+        assert [s["candidate"] for s in f["scores"]] == grid
+        assert f["scores"][f["index"]]["hits"] == max(s["hits"] for s in f["scores"])
+    # the other way of generating the reply, computed in the same run
+    assert r["reply_other"]["reply"] == "point"
+    assert 0.0 <= r["reply_other"]["reply_accuracy"] <= 1.0
+
+
+def _perturbed(recs, rng):
+    """The recordings with noisy motions and relations and shuffled class labels."""
+    labels = [r.label for r in recs][::-1]
+    return [replace(r, label=c, q_actor=r.q_actor + rng.normal(0, 0.3, r.q_actor.shape),
+                    q_reactor=r.q_reactor + rng.normal(0, 0.3, r.q_reactor.shape),
+                    rel_actor=r.rel_actor * 1.5, rel_reactor=r.rel_reactor[::-1].copy())
+            for r, c in zip(recs, labels, strict=True)]
+
+
+def test_settings_are_chosen_without_the_test_fold(sbu, tmp_path):
+    lst = tmp_path / "l.txt"
+    lst.write_text("\n".join(_pairs(sbu, SETS)))
+    recs = load_recordings([lst])
+    name, train, test = next(f for f in folds_by_group(recs) if f[0] == "s06s03")
+    rng = np.random.default_rng(3)
+    runs = [evaluate_interaction([(name, train, t)]) for t in (test, _perturbed(test, rng))]
+    f0, f1 = (r["per_fold"][0] for r in runs)
+    # whatever the test fold holds, the fold chooses the same, with the same inner scores
+    assert (f0["selected"], f0["index"], f0["scores"]) == (f1["selected"], f1["index"],
+                                                          f1["scores"])
+    assert [s["label"] for s in runs[0]["sequences"]] != [s["label"] for s in
+                                                          runs[1]["sequences"]]
+    # ... while the training folds do decide it (the scores are not constants)
+    group = train[0].group
+    moved = [*_perturbed([r for r in train if r.group == group], rng),
+             *[r for r in train if r.group != group]]
+    _, rep = select_route(moved, with_states(RouteSettings(), train),
+                          np.random.default_rng(0))
+    assert rep["scores"] != f0["scores"]
 
 
 def test_unknown_test_class_is_reported_apart_and_label_map_merges(sbu, tmp_path, capsys):
@@ -192,3 +239,38 @@ def test_meta_phase_from_start_follows_the_interaction():
     assert meta.phase(x[-4:], 0) == pytest.approx(ph[-1], abs=0.1)
     # but a trajectory that *begins* with the end's frame is at its start: state 1
     assert meta.phase_from_start(x[-1:], 0) < 0.15 < 0.85 < meta.phase(x[-1:], 0)
+
+
+def _synthetic_recording(rng, c: int, group: str, k: int) -> TwoPartyRecording:
+    """Class ``c`` of 3: the actor swings joint ``c``, the reactor moves joint ``10 + c`` by
+    ``0.8 rad`` from its own (random) start pose, and the distance closes at a class rate."""
+    T = 24 + int(rng.integers(-2, 3))
+    u = np.linspace(0.0, 1.0, T)[:, None]
+    qa = rng.normal(0, 0.02, (T, 20))
+    qa[:, c] += np.sin(np.pi * u[:, 0])
+    q0 = rng.normal(0, 0.3, 20)
+    qr = q0 + rng.normal(0, 0.02, (T, 20))
+    qr[:, 10 + c] += 0.8 * u[:, 0]
+    rel = np.hstack([1.5 - (0.3 + 0.3 * c) * u, rng.normal(0, 0.02, (T, 9))])
+    return TwoPartyRecording(f"{group}/{c}/{k}", "abc"[c], group, 1 / 15, qa, qr, rel,
+                             rel + rng.normal(0, 0.02, rel.shape))
+
+
+def test_closed_loop_reply_is_the_recognised_class_reply_from_the_robot_start_pose():
+    rng = np.random.default_rng(11)
+    train = [_synthetic_recording(rng, c, f"g{g}", k)
+             for g in range(4) for c in range(3) for k in range(2)]
+    route = SymbolRoute.fit(train, RouteSettings(n_states=4), np.random.default_rng(0))
+    assert route.replies is not None and route.replies.shape == (3, 60, 30)
+    for c in range(3):
+        rec = _synthetic_recording(rng, c, "test", 0)
+        _, gen, pred = route.closed_loop(rec)
+        assert pred[-1] == "abc"[c]
+        q0 = rec.q_reactor[0]
+        # the reply starts at the robot's own pose (no jump to another body's mean pose) ...
+        assert np.allclose(gen[0, :20], q0)
+        # ... and moves the class's joint (by 0.6 of the demonstrated 0.8 rad: first to last
+        # state mean of a 4-state HMM of a ramp), the others not
+        disp = gen[-1, :20] - q0
+        assert disp[10 + c] == pytest.approx(0.6, abs=0.12)
+        assert np.abs(np.delete(disp, 10 + c)).max() < 0.15

@@ -22,8 +22,10 @@ Figures (``--json``), over the test recordings of known classes:
 - ``reply_accuracy``, ``reply_dtw``, ``reply_frame`` [rad]: the robot's generated reply of the
   closed loop judged by an independent classifier of replies and against the real reactor's
   retargeted reply (joint space relative to the start pose; :mod:`.interaction_reply`).
-  ``reply_classifier.accuracy_on_real`` is that classifier on the real test replies: the
-  ceiling of ``reply_accuracy``.
+  ``reply_accuracy_real`` (= ``reply_classifier.accuracy_on_real``) is that classifier on
+  the real test replies: the ceiling of ``reply_accuracy``. ``reply_other``: the same
+  figures and the closed-loop recognition for the route's other way of generating the reply
+  (``RouteSettings.reply``, computed in the same run).
 - ``plain``: the plain classifiers the route is built from, per-class HMMs on the same
   observations: ``both`` (the two parties' observations side by side: compare with
   ``accuracy``) and ``person`` (the actor's alone: compare with ``closed_loop``).
@@ -34,15 +36,21 @@ Figures (``--json``), over the test recordings of known classes:
 - ``sequences``: every test recording's predictions and reply figures; ``unknown``: the
   recordings of classes training does not know, with what each was taken for.
 
-**Settings.** :class:`~mimetic.evaluation.interaction_route.RouteSettings` defaults, fixed
-before the full run: they were chosen on development folds (7 of SBU's 21 sets held out one at
-a time), never by the result of a full run; nothing is chosen per test fold.
+**Settings.** Nothing is tuned on a test fold. Per fold, the route's window, meta states,
+softmax temperature and robot weight are chosen among a small grid fixed before the test
+(:data:`~mimetic.evaluation.interaction_select.DEFAULT_GRID`) by cross-validation inside the
+training recordings (:func:`~mimetic.evaluation.interaction_select.select_route`); the
+choice of every fold is reported (``per_fold[i].selected``, ``scores``; ``selection``). The
+other settings are fixed rules: ``n_states`` by :func:`auto_states`, 10 Baum-Welch
+iterations, a 5-fold cross-fit of the training points, 60-frame patterns, the reply
+classifier's 5 % variance floor.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -62,8 +70,9 @@ from mimetic.evaluation.interaction_route import (
     HMMClassifier,
     RouteSettings,
     SymbolRoute,
-    auto_states,
+    with_states,
 )
+from mimetic.evaluation.interaction_select import DEFAULT_GRID, SELECT_FOLDS, select_route
 from mimetic.interaction.relation import TwoPartyRecording
 
 __all__ = ["FRACTIONS", "Fold", "folds_by_group", "evaluate_interaction"]
@@ -107,11 +116,17 @@ def _test_one(rec: TwoPartyRecording, route: SymbolRoute, plain: dict[str, HMMCl
     T = rec.n_frames
     joint = route.observed(rec)
     cl_joint, gen, pred_frames = route.closed_loop(rec)
+    other = "point" if route.settings.reply == "symbol" else "symbol"
+    alt = SymbolRoute(route.person, route.robot, route.meta, route.robot_gen,
+                      replace(route.settings, reply=other), route.lengths, route.replies)
+    alt_joint, alt_gen, _ = alt.closed_loop(rec)
     both = _both_obs(rec)
     person = rec.actor_obs()
     nq = rec.q_reactor.shape[1]
     near, near_labels = nearest_replies(rec, train)
-    replies = {"symbol": as_reply(gen[:, :nq], gen[:, nq:]), "still": still_reply(rec),
+    replies = {"symbol": as_reply(gen[:, :nq], gen[:, nq:]),
+               "symbol_other": as_reply(alt_gen[:, :nq], alt_gen[:, nq:]),
+               "still": still_reply(rec),
                "mirror": mirror_reply(rec), "nearest": near,
                "class_mean": cm.reply(rec, pred_frames)}
     real = real_reply(rec)
@@ -123,6 +138,7 @@ def _test_one(rec: TwoPartyRecording, route: SymbolRoute, plain: dict[str, HMMCl
         "name": rec.name, "group": rec.group, "label": rec.label, "n_frames": T,
         "observed": _at(lambda n: route.classify(joint, n), T),
         "closed_loop": _at(lambda n: route.classify(cl_joint, n), T),
+        "closed_loop_other": _at(lambda n: route.classify(alt_joint, n), T),
         "plain_both": _at(lambda n: plain["both"].predict(both, n), T),
         "plain_person": _at(lambda n: plain["person"].predict(person, n), T),
         "replies": rep, "real_reply_class": reply_clf.predict(real),
@@ -182,6 +198,8 @@ def evaluate_interaction(
     folds: Sequence[Fold],
     *,
     settings: RouteSettings | None = None,
+    grid: Sequence[Mapping[str, Any]] = DEFAULT_GRID,
+    select_folds: int = SELECT_FOLDS,
     seed: int = 0,
     cv: str = "sets",
     on_fold: Callable[[int, int, str], None] | None = None,
@@ -191,7 +209,11 @@ def evaluate_interaction(
     Args:
         folds: ``(name, train, test)`` per fold (:func:`folds_by_group`, or one train/test
             split).
-        settings: the route's settings (default :class:`RouteSettings`).
+        settings: the route's settings (default :class:`RouteSettings`): the base the
+            ``grid`` changes.
+        grid: candidate changes of ``settings``, chosen per fold by cross-validation inside
+            the training recordings (:func:`~mimetic.evaluation.interaction_select.
+            select_route`, ``select_folds`` inner folds); ``({},)``: no selection.
         seed: seed of the triple averaging (meta and robot generation).
         cv: name of the cross-validation, for the report.
         on_fold: called as ``on_fold(done, total, name)`` after each fold (progress).
@@ -207,9 +229,10 @@ def evaluate_interaction(
     for k, (name, train, test) in enumerate(folds):
         if not test:
             raise ConfigError(f"fold {name!r} has no test recording", field="--test")
-        S = st.n_states or auto_states([r.n_frames for r in train])
-        fst = RouteSettings(**{**st.to_dict(), "n_states": S})
-        route = SymbolRoute.fit(train, fst, np.random.default_rng([seed, k]))
+        fst = with_states(st, train)
+        S = int(fst.n_states or 2)
+        route, sel = select_route(train, fst, np.random.default_rng([seed, k]), grid=grid,
+                                  inner_folds=select_folds)
         known = set(route.classes)
 
         plain = {"both": HMMClassifier(_by_class(train, _both_obs), S, st.n_iter),
@@ -231,19 +254,24 @@ def evaluate_interaction(
         per_fold.append({"fold": name, "n_test": len(fold_rows),
                          "accuracy": _accuracy(fold_rows, "observed"),
                          "closed_loop": _accuracy(fold_rows, "closed_loop"),
-                         "plain_both": _accuracy(fold_rows, "plain_both")})
+                         "plain_both": _accuracy(fold_rows, "plain_both"), **sel})
         if on_fold is not None:
             on_fold(k + 1, len(folds), name)
     labels = sorted({r["label"] for r in rows} | {c for r in rows for c in (
-        r["observed"]["1.0"], r["closed_loop"]["1.0"], r["plain_both"]["1.0"],
+        r["observed"]["1.0"], r["closed_loop"]["1.0"], r["closed_loop_other"]["1.0"],
+        r["plain_both"]["1.0"],
         r["plain_person"]["1.0"], r["nearest"]["1.0"])})
     obs = _recognition(rows, "observed", labels)
     sym = _reply_figures(rows, "symbol", labels)
+    other = "point" if st.reply == "symbol" else "symbol"
+    real_acc = (float(np.mean([r["real_reply_class"] == r["label"] for r in rows])) if rows
+                else float("nan"))
     result: dict[str, Any] = {
         "accuracy": obs["accuracy"], "accuracy_at": obs["accuracy_at"],
         "reply_accuracy": sym.get("reply_accuracy", float("nan")),
         "reply_dtw": sym.get("reply_dtw", float("nan")),
         "reply_frame": sym.get("reply_frame", float("nan")),
+        "reply_accuracy_real": real_acc,
         "per_class": {c: {"n": sum(r["label"] == c for r in rows),
                           "accuracy": _accuracy([r for r in rows if r["label"] == c],
                                                 "observed"),
@@ -257,8 +285,11 @@ def evaluate_interaction(
                   "person": _recognition(rows, "plain_person", labels)},
         "baselines": {b: _reply_figures(rows, b, labels) for b in BASELINES},
         "nearest_recognition": _recognition(rows, "nearest", labels),
-        "reply_classifier": {"accuracy_on_real": float(np.mean(
-            [r["real_reply_class"] == r["label"] for r in rows])) if rows else float("nan")},
+        "reply_classifier": {"accuracy_on_real": real_acc},
+        "reply_other": {"reply": other, "closed_loop": _recognition(rows, "closed_loop_other",
+                                                                    labels),
+                        **_reply_figures(rows, "symbol_other", labels)},
+        "selection": _selection_summary(per_fold, grid, select_folds),
         "unknown": _unknown_summary(unknown),
         "n_sequences": len(rows), "n_folds": len(folds), "cv": cv, "per_fold": per_fold,
         "settings": st.to_dict(), "seed": int(seed),
@@ -268,6 +299,17 @@ def evaluate_interaction(
         "timing_s": {"total": time.perf_counter() - t0},
     }
     return result
+
+
+def _selection_summary(per_fold: Sequence[dict[str, Any]], grid: Sequence[Mapping[str, Any]],
+                       inner_folds: int) -> dict[str, Any]:
+    """How often each candidate of ``grid`` was chosen over the folds."""
+    counts = [sum(f["index"] == i for f in per_fold) for i in range(len(grid))]
+    return {"grid": [dict(g) for g in grid], "inner_folds": inner_folds,
+            "objective": "mean of inner accuracy and accuracy_at 0.5 (meta recognition of "
+                         "cross-fitted training points)",
+            "chosen": [{"candidate": dict(g), "folds": n} for g, n in zip(grid, counts,
+                                                                          strict=True)]}
 
 
 def _unknown_summary(unknown: Sequence[dict[str, Any]]) -> dict[str, Any]:

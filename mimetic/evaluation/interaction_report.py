@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from mimetic.evaluation.interaction_reply import BASELINES
 from mimetic.evaluation.report import _matrix_table
 
 __all__ = ["format_interaction_report"]
@@ -34,15 +35,26 @@ def format_interaction_report(result: dict[str, Any], *, data: str = "") -> str:
         " frame[rad]",
         f"  symbol route (meta, observed) {_rec(result)} | {_rep(result)}",
         f"  symbol route (closed loop)    {_rec(result['closed_loop'])} |{no_rep}",
+        f"  closed loop, reply by {result['reply_other']['reply']:<7} "
+        f"{_rec(result['reply_other']['closed_loop'])} | {_rep(result['reply_other'])}",
         f"  plain HMMs, both parties      {_rec(result['plain']['both'])} |{no_rep}",
         f"  plain HMMs, person only       {_rec(result['plain']['person'])} |{no_rep}",
     ]
-    for b, v in result["baselines"].items():
+    order = [b for b in BASELINES if b in result["baselines"]]
+    for b, v in ((b, result["baselines"][b]) for b in order):
         rec = _rec(result["nearest_recognition"]) if b == "nearest" else no_rec
         lines.append(f"  baseline {b:<20} {rec} | {_rep(v)}")
     lines += [
         f"  (reply classifier on the real reactors' replies: "
         f"{result['reply_classifier']['accuracy_on_real']:.3f})",
+        "",
+        f"  settings chosen inside the training folds ({result['selection']['inner_folds']}"
+        f"-fold inner cross-validation; folds per candidate):",
+    ]
+    for c in result["selection"]["chosen"]:
+        cand = ", ".join(f"{k} {v}" for k, v in c["candidate"].items()) or "defaults"
+        lines.append(f"    {cand:<40} {c['folds']:>3}")
+    lines += [
         "",
         "  per class (n, accuracy, closed loop, reply_accuracy, reply_dtw [rad]):",
     ]

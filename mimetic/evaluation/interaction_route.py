@@ -38,8 +38,23 @@ Use on a test recording:
   in state 1, per-frame log-likelihoods, softmax); short-circuit: ``y(t)`` is the meta
   generation input; the meta pattern (Eq. 6-7) is read at the interaction's phase, the
   filtered state of the most likely meta symbol (:meth:`MetaSpace.phase_from_start`), so the
-  reply keeps pace with the person; its robot half is ``x_R*(t)``; the robot's proto
-  generation at ``x_R*(t)``, read at the same phase, is the reply frame.
+  reply keeps pace with the person. The reply frame is (``reply`` ``"symbol"``, the default)
+  the robot symbols' *reply patterns* (:func:`reply_patterns`: the pattern of an HMM of the
+  class's training replies ``[q - q0; relation]``, the representation a reply is judged in)
+  mixed with the meta generation's Eq. 7 weights ``w(y)`` of their classes -- one symbol per
+  class at both levels: meta symbol ``c``'s robot half *is* robot symbol ``c`` --, its joint
+  displacement added to the robot's own start pose, read at the elapsed normalised time
+  ``t / (L(w) - 1)`` (``L``: the weighted mean length of the classes' training recordings
+  [frames]); or (``"point"``, the previous release) the robot's proto generation at the
+  meta pattern's robot half ``x_R*(t)``, both read at the meta phase. Why not ``"point"``
+  (full run of the previous release: 0.64 of the replies of the right kind, while the reply
+  classifier gets 0.84 on the real replies): the meta phase is the filtered state of a
+  4-state HMM, so a reply read at it holds a pose, then jumps; ``x_R*`` is the mean of
+  *cross-fitted* reactor points, which for punching, shaking hands and approaching lie
+  nearer another class's robot symbol (reactors move little); and a pattern of absolute
+  joint angles (an HMM over reactors with different start poses) minus its first frame is
+  not the class's displacement from the start (its natural length, too, is about 1.5 times
+  the class's recordings on SBU).
 - :meth:`SymbolRoute.classify`: the meta symbol of maximum likelihood of the first ``n`` joint
   points (start in state 1), as ``ProtoSymbolSpace.classify``.
 """
@@ -47,26 +62,33 @@ Use on a test recording:
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from mimetic.errors import ConfigError
+from mimetic.evaluation.interaction_reply import real_reply
 from mimetic.interaction.meta import MetaSpace
 from mimetic.interaction.relation import TwoPartyRecording
-from mimetic.symbols.generation import MotionGenerator
+from mimetic.symbols.generation import MotionGenerator, resample, triple_average
 from mimetic.symbols.hmm import LeftRightHMM
 from mimetic.symbols.hmm_bank import HMMBank
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser, softmax
 from mimetic.symbols.space import ProtoSymbolSpace
 
-__all__ = ["RouteSettings", "HMMClassifier", "SymbolRoute", "causal_loglik", "causal_points",
-           "at_phase", "auto_states"]
+__all__ = ["RouteSettings", "HMMClassifier", "SymbolRoute", "CrossFit", "causal_loglik",
+           "causal_points", "at_phase", "auto_states", "proto_spaces", "crossfit_logliks",
+           "crossfit_trajectories", "inner_groups", "with_states", "reply_patterns", "REPLY_MODES"]
+
+#: How the closed loop turns the meta generation into the robot's reply (``RouteSettings.reply``).
+REPLY_MODES = ("symbol", "point")
 
 
 @dataclass(frozen=True)
 class RouteSettings:
-    """Settings of the symbol route and the plain classifiers (fixed before any test fold).
+    """Settings of the symbol route and the plain classifiers. ``mimetic eval interaction``
+    chooses ``span_frames``, ``meta_states``, ``temperature`` and ``robot_scale`` per fold
+    inside the training folds (:mod:`.interaction_select`); the others are fixed rules.
 
     Attributes:
         n_states: proto HMM states (None: ``min(20, max(2, median length // 3))``, the rule of
@@ -82,6 +104,10 @@ class RouteSettings:
             accuracy at 1, 0.84-0.89 at 0.3).
         inner_folds: groups of the cross-fitting of the training points.
         gen_frames: length of generated patterns [frames] (normalised time).
+        reply: how the meta generation becomes the reply (:meth:`SymbolRoute.closed_loop`,
+            module doc): ``"symbol"``: the reply patterns of the robot symbols mixed with the
+            meta generation's weights of their classes; ``"point"``: the robot's proto
+            generation at the robot half ``x_R*`` of the meta pattern.
     """
 
     n_states: int | None = None
@@ -94,6 +120,12 @@ class RouteSettings:
     robot_scale: float = 0.3
     inner_folds: int = 5
     gen_frames: int = 60
+    reply: str = "symbol"
+
+    def __post_init__(self) -> None:
+        if self.reply not in REPLY_MODES:
+            raise ConfigError(f"reply must be one of {REPLY_MODES}, got {self.reply!r}",
+                              field="reply")
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready copy."""
@@ -148,7 +180,7 @@ def at_phase(pattern: np.ndarray, phase: float) -> np.ndarray:
     return pattern[i] * (1.0 - f) + pattern[i + 1] * f
 
 
-def _inner_groups(recs: Sequence[TwoPartyRecording], k: int) -> list[list[int]]:
+def inner_groups(recs: Sequence[TwoPartyRecording], k: int) -> list[list[int]]:
     """Indices of ``recs`` split into at most ``k`` folds of whole groups (round robin)."""
     groups = sorted({r.group or f"#{i}" for i, r in enumerate(recs)})
     k = max(2, min(k, len(groups)))
@@ -156,14 +188,122 @@ def _inner_groups(recs: Sequence[TwoPartyRecording], k: int) -> list[list[int]]:
     return [[i for i, r in enumerate(recs) if of[r.group or f"#{i}"] == j] for j in range(k)]
 
 
+#: Cross-fitted causal log-likelihoods of the training recordings: per recording
+#: ``(actor (T, N), reactor (T, N))`` [nats/frame], ``-inf`` for a class its inner training
+#: fold lacked (:func:`crossfit_logliks`).
+CrossFit = list[tuple[np.ndarray, np.ndarray]]
+
+
+def with_states(st: RouteSettings, train: Sequence[TwoPartyRecording]) -> RouteSettings:
+    """``st`` with ``n_states`` resolved (:func:`auto_states` when None)."""
+    if st.n_states:
+        return st
+    return replace(st, n_states=auto_states([r.n_frames for r in train]))
+
+
+def _classes(train: Sequence[TwoPartyRecording]) -> list[str]:
+    classes = sorted({r.label for r in train})
+    if len(classes) < 2:
+        raise ConfigError(f"training data hold {len(classes)} class(es) {classes}; "
+                          "expected at least 2", field="--train")
+    return classes
+
+
+def proto_spaces(train: Sequence[TwoPartyRecording], settings: RouteSettings
+                 ) -> tuple[ProtoSymbolSpace, ProtoSymbolSpace]:
+    """The person's and the robot's proto spaces (one symbol per class, ``N - 1`` dims)."""
+    classes = _classes(train)
+    st = with_states(settings, train)
+
+    def space(obs: str) -> ProtoSymbolSpace:
+        data = {c: [getattr(r, obs)() for r in train if r.label == c] for c in classes}
+        return ProtoSymbolSpace.fit(data, dt=float(train[0].dt), n_states=st.n_states,
+                                    n_dims=len(classes) - 1, n_iter=st.n_iter)
+
+    return space("actor_obs"), space("reactor_obs")
+
+
+def crossfit_logliks(train: Sequence[TwoPartyRecording], P: ProtoSymbolSpace,
+                     R: ProtoSymbolSpace, settings: RouteSettings,
+                     spans: Sequence[int] | None = None) -> dict[int, CrossFit] | CrossFit:
+    """Causal log-likelihoods of every training recording under symbols trained without its
+    group (``inner_folds`` groups of recording groups; module doc, step 3).
+
+    Returns the :data:`CrossFit` of ``settings.span_frames``, or ``{span: CrossFit}`` for
+    each of ``spans`` (the inner banks are fitted once).
+    """
+    st = with_states(settings, train)
+    classes = list(P.names)
+    want = [st.span_frames] if spans is None else sorted(set(int(s) for s in spans))
+    out: dict[int, CrossFit] = {s: [None] * len(train) for s in want}  # type: ignore[misc]
+    for held in inner_groups(train, st.inner_folds):
+        rest = [r for i, r in enumerate(train) if i not in set(held)]
+        have = sorted({r.label for r in rest})
+        bP, bR = (HMMClassifier({c: [getattr(r, obs)() for r in rest if r.label == c]
+                                 for c in have}, st.n_states, st.n_iter).bank
+                  for obs in ("actor_obs", "reactor_obs"))
+        cols = [classes.index(c) for c in have]
+        for i in held:
+            r = train[i]
+            for span in want:
+                pair = []
+                for bank, x in ((bP, r.actor_obs()), (bR, r.reactor_obs())):
+                    ll = np.full((r.n_frames, len(classes)), -np.inf)
+                    ll[:, cols] = causal_loglik(bank, x, span)
+                    pair.append(ll)
+                out[span][i] = (pair[0], pair[1])
+    return out[want[0]] if spans is None else out
+
+
+def crossfit_trajectories(train: Sequence[TwoPartyRecording], P: ProtoSymbolSpace,
+                          R: ProtoSymbolSpace, ll: CrossFit, settings: RouteSettings,
+                          index: Sequence[int] | None = None) -> dict[str, list[np.ndarray]]:
+    """Joint trajectories ``[s x_R; x_H]`` of the training recordings (or those at ``index``)
+    from their cross-fitted log-likelihoods, by class (every class of ``P``, maybe empty)."""
+    st = settings
+    trajs: dict[str, list[np.ndarray]] = {c: [] for c in P.names}
+    for i in range(len(train)) if index is None else index:
+        lp, lr = ll[i]
+        xh = softmax(lp / st.temperature) @ P.coords
+        xr = softmax(lr / st.temperature) @ R.coords
+        trajs[train[i].label].append(np.hstack([st.robot_scale * xr, xh]))
+    return trajs
+
+
+def reply_patterns(train: Sequence[TwoPartyRecording], names: Sequence[str],
+                   settings: RouteSettings, rng: np.random.Generator) -> np.ndarray:
+    """The robot symbols' reply patterns ``(N, gen_frames, n_q + 10)``: per class a
+    left-to-right HMM (``n_states``) of the training reactors' replies ``[q - q0; relation]``
+    (:func:`~mimetic.evaluation.interaction_reply.real_reply`: the representation a reply is
+    judged in), its pattern by triple averaging (Appendix B), resampled to ``gen_frames``."""
+    st = with_states(settings, train)
+    out = []
+    for c in names:
+        m = LeftRightHMM(int(st.n_states or 2), n_iter=st.n_iter).fit(
+            [real_reply(r) for r in train if r.label == c])
+        out.append(resample(triple_average(m, rng), st.gen_frames))
+    return np.stack(out)
+
+
 class SymbolRoute:
     """The trained route (see the module doc); build with :meth:`fit`."""
 
     def __init__(self, person: ProtoSymbolSpace, robot: ProtoSymbolSpace, meta: MetaSpace,
-                 robot_gen: MotionGenerator, settings: RouteSettings) -> None:
+                 robot_gen: MotionGenerator, settings: RouteSettings,
+                 lengths: np.ndarray | None = None, replies: np.ndarray | None = None
+                 ) -> None:
         self.person, self.robot, self.meta = person, robot, meta
         self.robot_gen = robot_gen
         self.settings = settings
+        # meta symbol k's weight goes to the robot symbol of the same class
+        order = {n: i for i, n in enumerate(meta.names)}
+        self._robot_of_meta = np.array([order[n] for n in robot.names])
+        #: mean length of each robot symbol's training recordings [frames]
+        self.lengths = (np.asarray(robot_gen.natural_frames, dtype=np.float64)
+                        if lengths is None else np.asarray(lengths, dtype=np.float64))
+        #: ``(N, gen_frames, D_R)`` each robot symbol's reply pattern ``[q - q0; relation]``
+        #: (:func:`reply_patterns`); None: replies only by ``"point"``
+        self.replies = replies
 
     @property
     def classes(self) -> tuple[str, ...]:
@@ -174,45 +314,32 @@ class SymbolRoute:
     @classmethod
     def fit(cls, train: Sequence[TwoPartyRecording], settings: RouteSettings,
             rng: np.random.Generator) -> SymbolRoute:
-        """Learn the route from training recordings (at least 2 classes)."""
-        classes = sorted({r.label for r in train})
-        if len(classes) < 2:
-            raise ConfigError(f"training data hold {len(classes)} class(es) {classes}; "
-                              "expected at least 2", field="--train")
-        st = settings
-        S = st.n_states or auto_states([r.n_frames for r in train])
+        """Learn the route from training recordings (at least 2 classes) with ``settings``."""
+        st = with_states(settings, train)
+        P, R = proto_spaces(train, st)
+        ll = crossfit_logliks(train, P, R, st)
+        return cls.from_crossfit(train, P, R, ll, st, rng)
+
+    @classmethod
+    def from_crossfit(cls, train: Sequence[TwoPartyRecording], P: ProtoSymbolSpace,
+                      R: ProtoSymbolSpace, ll: CrossFit, settings: RouteSettings,
+                      rng: np.random.Generator) -> SymbolRoute:
+        """The meta space and the robot's generation over given proto spaces and cross-fitted
+        log-likelihoods (:func:`crossfit_logliks` of the same ``span_frames``)."""
+        st = with_states(settings, train)
         dt = float(train[0].dt)
-        kdim = len(classes) - 1
-
-        def space(obs: str) -> ProtoSymbolSpace:
-            data = {c: [getattr(r, obs)() for r in train if r.label == c] for c in classes}
-            return ProtoSymbolSpace.fit(data, dt=dt, n_states=S, n_dims=kdim, n_iter=st.n_iter)
-
-        P, R = space("actor_obs"), space("reactor_obs")
-        trajs: dict[str, list[np.ndarray]] = {c: [] for c in classes}
-        for held in _inner_groups(train, st.inner_folds):
-            rest = [r for i, r in enumerate(train) if i not in set(held)]
-            have = sorted({r.label for r in rest})
-            bP, bR = (HMMClassifier({c: [getattr(r, obs)() for r in rest if r.label == c]
-                                     for c in have}, S, st.n_iter).bank
-                      for obs in ("actor_obs", "reactor_obs"))
-            rows = [classes.index(c) for c in have]
-            for i in held:
-                r = train[i]
-                xh = causal_points(bP, P.coords[rows], r.actor_obs(), st.span_frames,
-                                   st.temperature)
-                xr = causal_points(bR, R.coords[rows], r.reactor_obs(), st.span_frames,
-                                   st.temperature)
-                trajs[r.label].append(np.hstack([st.robot_scale * xr, xh]))
+        trajs = crossfit_trajectories(train, P, R, ll, st)
         meta = MetaSpace.fit(trajs, robot_dims=R.n_dims, dt=dt, rng=rng,
-                             n_states=st.meta_states, n_dims=min(st.meta_dims, kdim),
+                             n_states=st.meta_states, n_dims=min(st.meta_dims, P.n_dims),
                              n_iter=st.n_iter, span_frames=st.span_frames,
                              n_frames=st.gen_frames, robot_scale=st.robot_scale)
         rec = StepwiseRecogniser(R, span=st.span_frames, step=1, temperature=st.temperature)
         comp = SparsenessCompensation.from_trace(
             R, [rec.run(r.reactor_obs()) for r in train if r.n_frames >= st.span_frames])
         gen = MotionGenerator(R, comp, rng=rng, n_frames=st.gen_frames)
-        return cls(P, R, meta, gen, st)
+        lengths = [np.mean([r.n_frames for r in train if r.label == c]) for c in R.names]
+        return cls(P, R, meta, gen, st, np.array(lengths),
+                   reply_patterns(train, R.names, st, rng))
 
     # -- use ----------------------------------------------------------------------------------
     def person_points(self, rec: TwoPartyRecording) -> np.ndarray:
@@ -264,6 +391,15 @@ class SymbolRoute:
             pred.append(self.classes[best])
             y = softmax(ll / st.meta_temperature) @ space.coords
             w = meta.compensation.weights(y)
+            if st.reply == "symbol":
+                if self.replies is None:
+                    raise ConfigError("this route has no reply patterns", field="reply")
+                w_r = w[self._robot_of_meta]
+                pattern = np.tensordot(w_r, self.replies, axes=1)  # [q - q0; relation]
+                frame = at_phase(pattern, t / max(float(w_r @ self.lengths) - 1.0, 1.0))
+                frame[:nq] += motion[0, :nq] - pattern[0, :nq]  # from its own start pose
+                motion[t + 1] = frame
+                continue
             phase = meta.phase_from_start(joint[: t + 1], best)
             x_next = meta.robot_half(at_phase(meta.generator.generate_from_weights(w), phase))
             motion[t + 1] = at_phase(self.robot_gen.generate(x_next), phase)

@@ -1,0 +1,136 @@
+"""The settings of the symbol route chosen inside the training folds (nested cross-validation).
+
+``mimetic eval interaction`` never chooses a setting by a test fold. For each outer fold,
+:func:`select_route` is given the *training* recordings only and
+
+1. fits the two proto spaces and the cross-fitted causal log-likelihoods of every training
+   recording (:func:`~mimetic.evaluation.interaction_route.crossfit_logliks`: each recording
+   recognised by symbols trained without its group) for every candidate window length;
+2. scores every candidate of the grid (:data:`DEFAULT_GRID`, fixed before any test was run)
+   by an inner cross-validation over the training groups (``inner_folds`` folds of whole
+   recording groups, round robin): the meta HMMs of the candidate (as :meth:`MetaSpace.fit`
+   builds them) are trained on the cross-fitted joint trajectories of the other inner folds
+   and classify the held inner fold's, whole and from the first half (start in state 1);
+   the score is the mean of the two accuracies (the two figures issue 12 gates);
+3. keeps the best candidate (ties: the earlier one in the grid, whose first entry is the
+   a-priori default :class:`~mimetic.evaluation.interaction_route.RouteSettings`) and fits
+   the route with it on all training recordings.
+
+The held inner fold's points come from symbols trained without its recording group, but the
+other inner folds' points were recognised by symbols that saw it: a mild optimism *inside*
+the training folds, the same for every candidate; the outer test fold enters nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from mimetic.evaluation.interaction_route import (
+    CrossFit,
+    RouteSettings,
+    SymbolRoute,
+    crossfit_logliks,
+    crossfit_trajectories,
+    inner_groups,
+    proto_spaces,
+    with_states,
+)
+from mimetic.interaction.relation import TwoPartyRecording
+from mimetic.symbols.hmm import LeftRightHMM
+from mimetic.symbols.hmm_bank import HMMBank
+from mimetic.symbols.space import ProtoSymbolSpace
+
+__all__ = ["DEFAULT_GRID", "SELECT_FOLDS", "candidates", "inner_score", "select_route"]
+
+#: The candidates, as changes to :class:`RouteSettings` (first: the defaults), one setting at
+#: a time: every setting of the route that the previous release had chosen on development
+#: folds gets its default and one or two alternatives, fixed before any test was run: the
+#: proto recognition window (``span_frames`` 4 or 8 frames: 0.27 or 0.53 s at SBU's 15 fps),
+#: the resolution of the meta patterns (``meta_states`` 4 or 8), the softmax temperature of
+#: the proto recognition (1, 3 or 9 nats/frame: sharper or softer points) and the weight of
+#: the robot's half in the joint trajectory (``robot_scale`` 0.3 or 1).
+DEFAULT_GRID: tuple[dict[str, Any], ...] = (
+    {}, {"span_frames": 8}, {"meta_states": 8}, {"temperature": 1.0}, {"temperature": 9.0},
+    {"robot_scale": 1.0},
+)
+#: Inner folds (of whole recording groups) of the selection.
+SELECT_FOLDS = 3
+#: Relative variance floor of the meta HMMs (:meth:`MetaSpace.fit`'s default).
+_META_VAR_FLOOR = 0.05
+
+
+def candidates(base: RouteSettings, grid: Sequence[Mapping[str, Any]]) -> list[RouteSettings]:
+    """``base`` changed by each grid entry."""
+    return [replace(base, **dict(g)) for g in grid]
+
+
+def _meta_bank(trajs: Mapping[str, Sequence[np.ndarray]], st: RouteSettings
+               ) -> tuple[list[str], HMMBank]:
+    """Per-class meta HMMs as :meth:`MetaSpace.fit` trains them (shared variance floor,
+    every segment ends in the last state); classes without trajectories are left out."""
+    names = [c for c in trajs if trajs[c]]
+    pooled = np.concatenate([x for c in names for x in trajs[c]])
+    floor = max(_META_VAR_FLOOR * float(pooled.var(axis=0).mean()), 1e-9)
+    models = [LeftRightHMM(st.meta_states, n_iter=st.n_iter, min_var=floor, end_in_last=True)
+              .fit(list(trajs[c])) for c in names]
+    return names, HMMBank(models)
+
+
+def inner_score(train: Sequence[TwoPartyRecording], P: ProtoSymbolSpace, R: ProtoSymbolSpace,
+                ll: CrossFit, st: RouteSettings, folds: Sequence[Sequence[int]]
+                ) -> dict[str, float]:
+    """Inner cross-validated ``accuracy``, ``accuracy_at_0.5`` and their mean ``score`` of
+    candidate ``st`` (module doc, step 2); ``ll`` must be of ``st.span_frames``."""
+    hits_full, hits_half, n = 0, 0, 0
+    for held in folds:
+        rest = [i for i in range(len(train)) if i not in set(held)]
+        names, bank = _meta_bank(crossfit_trajectories(train, P, R, ll, st, index=rest), st)
+        for i in held:
+            if train[i].label not in names:
+                continue
+            x = crossfit_trajectories(train, P, R, ll, st, index=[i])[train[i].label][0]
+            half = max(1, int(round(0.5 * len(x))))
+            full = names[int(np.argmax(bank.score(x, free_start=False)))]
+            early = names[int(np.argmax(bank.score(x[:half], free_start=False)))]
+            hits_full += full == train[i].label
+            hits_half += early == train[i].label
+            n += 1
+    acc, at = hits_full / max(n, 1), hits_half / max(n, 1)
+    return {"accuracy": acc, "accuracy_at_0.5": at, "score": 0.5 * (acc + at),
+            "hits": hits_full + hits_half, "n": n}
+
+
+def select_route(train: Sequence[TwoPartyRecording], base: RouteSettings,
+                 rng: np.random.Generator, *,
+                 grid: Sequence[Mapping[str, Any]] = DEFAULT_GRID,
+                 inner_folds: int = SELECT_FOLDS) -> tuple[SymbolRoute, dict[str, Any]]:
+    """Choose the route's settings among ``grid`` on ``train`` alone and fit it (module doc).
+
+    Returns:
+        ``(route, report)``; ``report``: ``selected`` (the chosen values of the grid's
+        settings), ``index`` in the grid, ``scores`` (per candidate), ``inner_folds``.
+    """
+    st = with_states(base, train)
+    cands = candidates(st, grid or ({},))
+    P, R = proto_spaces(train, st)
+    lls = crossfit_logliks(train, P, R, st, spans=[c.span_frames for c in cands])
+    assert isinstance(lls, dict)
+    keys = sorted({k for g in grid for k in g})
+    scores: list[dict[str, Any]] = []
+    if len(cands) > 1:
+        folds = inner_groups(train, inner_folds)
+        for g, c in zip(grid, cands, strict=True):
+            scores.append({"candidate": dict(g),
+                           **inner_score(train, P, R, lls[c.span_frames], c, folds)})
+        best = int(np.argmax([s["hits"] for s in scores]))  # the first of equal scores
+    else:
+        best = 0
+    chosen = cands[best]
+    route = SymbolRoute.from_crossfit(train, P, R, lls[chosen.span_frames], chosen, rng)
+    report = {"selected": {k: chosen.to_dict()[k] for k in keys}, "index": best,
+              "scores": scores, "inner_folds": inner_folds if len(cands) > 1 else 0}
+    return route, report
