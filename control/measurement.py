@@ -65,6 +65,8 @@ class MujocoSensors:
         self.foot_body = {s: mujoco.mj_name2id(model, obj.mjOBJ_BODY, f)
                           for s, f in robot_model.FOOT_FRAMES.items()}
         self._feet = (self.foot_body["left"], self.foot_body["right"])
+        self._feet_idx = np.array(self._feet)
+        self._rot_bodies = np.array([self.root_body, *self._feet])
         qi = self.qpos_idx
         contiguous = bool(np.array_equal(qi, np.arange(qi[0], qi[0] + len(qi))))
         self._q_slice = slice(int(qi[0]), int(qi[0]) + len(qi)) if contiguous else None
@@ -86,7 +88,7 @@ class MujocoSensors:
                       and np.flatnonzero(self.world_geom).tolist() == [0])
         self.lower, self.upper = robot_model.joint_limits()
         self.torque_limit = robot_model.torque_limits()
-        self._prev_com: np.ndarray | None = None
+        self._prev_com: tuple[float, float, float] | None = None
         self._vel_alpha = 1.0
 
     def set_velocity_filter(self, cutoff_hz: float, dt: float) -> None:
@@ -102,34 +104,42 @@ class MujocoSensors:
     def read(self, d: mujoco.MjData, out: Measurement) -> Measurement:
         """Fill ``out`` from ``d`` (after mj_step / mj_forward) and return it.
 
-        Every field gets a fresh array (a caller may keep or modify the previous ones)."""
+        Every field gets a fresh array (a caller may keep or modify the previous ones; the
+        trunk and feet rotations are views of one fresh array, as are the feet positions).
+        Few numpy calls (each costs about a microsecond, more right after a physics step):
+        the three rotations and the two foot positions are gathered in one indexing each, the
+        CoM velocity filter runs on plain floats (the same IEEE operations, the same values)."""
         out.t = float(d.time)
         qpos = d.qpos
         r = self.root_qpos
         out.base_pos = qpos[r:r + 3].copy()
         out.base_quat = qpos[r + 3:r + 7].copy()
-        rot = d.xmat[self.root_body].reshape(3, 3).copy()
+        rots = d.xmat[self._rot_bodies].reshape(3, 3, 3)  # trunk, left foot, right foot
+        rot = rots[0]
         out.base_rot = rot
         out.tilt = math.acos(min(max(float(rot[2, 2]), -1.0), 1.0))
         q_sl = self._q_slice
         out.q = qpos[q_sl].copy() if q_sl is not None else qpos[self.qpos_idx]
         com = d.subtree_com[self.root_body].copy()
+        cx, cy, cz = com.tolist()
         prev = self._prev_com
-        if prev is None or not np.isfinite(out.com_vel).all():
-            out.com_vel = np.zeros(3)
+        vx, vy, vz = out.com_vel.tolist()  # the last estimate (the filter's state)
+        if prev is None or not math.isfinite(vx + vy + vz):
+            vx = vy = vz = 0.0
         else:
-            out.com_vel = out.com_vel + self._vel_alpha * ((com - prev) / self._dt - out.com_vel)
-        self._prev_com = com
-        out.com = com.copy()
-        out.checked_finite = math.isfinite(float(qpos.sum()) + float(com.sum())
-                                           + float(out.com_vel.sum()))
+            # v + alpha * ((c - p) / dt - v), per axis: the IEEE operations numpy does
+            al, dt = self._vel_alpha, self._dt
+            vx = vx + al * ((cx - prev[0]) / dt - vx)
+            vy = vy + al * ((cy - prev[1]) / dt - vy)
+            vz = vz + al * ((cz - prev[2]) / dt - vz)
+        out.com_vel = np.array((vx, vy, vz))
+        self._prev_com = (cx, cy, cz)
+        out.com = com
+        out.checked_finite = math.isfinite(float(qpos.sum()) + (cx + cy + cz) + (vx + vy + vz))
         self._contact_forces(d, out)
-        xpos = d.xpos
-        xmat = d.xmat
-        lb, rb = self._feet
-        out.foot_pos = {"left": xpos[lb].copy(), "right": xpos[rb].copy()}
-        out.foot_rot = {"left": xmat[lb].reshape(3, 3).copy(),
-                        "right": xmat[rb].reshape(3, 3).copy()}
+        fp = d.xpos[self._feet_idx]
+        out.foot_pos = {"left": fp[0], "right": fp[1]}
+        out.foot_rot = {"left": rots[1], "right": rots[2]}
         return out
 
     def _contact_forces(self, d: mujoco.MjData, out: Measurement) -> None:

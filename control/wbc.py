@@ -12,6 +12,11 @@ Problem (placo ``KinematicsSolver`` on the ``HumanoidRobot``, dt = WBC period):
   (single support and landing), posture (joints task, grouped by per-joint weight) toward the
   smoothed reference, a small regularisation.
 
+Before each solve, :class:`NearPairs` leaves in placo's collision model only the pairs that
+may be closer than the self-collision trigger (the others give no constraint row): the same QP,
+without placo computing some 50 far pairs' distances every tick (it builds a new pinocchio
+``GeometryData`` per solve, about 3 us a pair).
+
 :class:`WBCProblem` holds the solver and every task handle, so tests can inspect the problem
 without solving it. The support state machine lives in :mod:`mimetic_control.support`, the
 measured-state feedback in :mod:`mimetic_control.balance`.
@@ -21,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -53,6 +59,11 @@ class WBCProblem:
     _polygons: dict[tuple, np.ndarray] = field(default_factory=dict, repr=False)
     _posture_last: list[float] | None = field(default=None, repr=False)
     _groups: list[tuple] | None = field(default=None, repr=False)
+    #: pre-selection of the self-collision pairs (None without self-collision avoidance);
+    #: after a solve the robot's collision model holds only the near pairs:
+    #: ``near_pairs.distances()`` gives every pair's distance, ``near_pairs.restore()`` puts
+    #: every pair back
+    near_pairs: NearPairs | None = field(default=None, repr=False)
 
     def _posture_groups(self) -> list[tuple]:
         """(task, joint indices or None for all joints in order, joint names) per group."""
@@ -105,6 +116,161 @@ class WBCProblem:
         placo expects the vertices clockwise (a CCW list makes every CoM "outside" and the
         QP infeasible), so the order is reversed here."""
         self.com_polygon.polygon = [np.asarray(p, dtype=float) for p in polygon[::-1]]
+
+
+class NearPairs:
+    """Hands placo's self-collision constraint only the pairs that can give it a row.
+
+    Every solve, placo's ``AvoidSelfCollisionsConstraint`` computes the distance of every pair
+    of the robot's collision model (building a new pinocchio ``GeometryData`` each time, about
+    3 us a pair: the 59 pairs cost more than the rest of the QP) and adds one row per pair closer
+    than its trigger, in the model's pair order. :meth:`update`, called just before the solve,
+    leaves in the collision model only the pairs that may be closer than the trigger + ``slack``
+    [m], in their original order: the constraint rows, hence the QP and its solution, are
+    exactly those of the full list.
+
+    Which pairs: a pair's distance is computed (a persistent ``GeometryData`` of the full list:
+    the same pinocchio / coal call on the same configuration, so the same value as placo's)
+    only while it is not certified far: a lower bound of its distance, ``d`` when computed
+    minus what it may have lost since, stays at or above trigger + slack. A self-distance
+    depends on the joint angles only, and turning joint ``j`` by ``dq_j`` moves a body beyond
+    it (relative to the other body of the pair) by at most ``r_j |dq_j|``, ``r_j`` a bound on
+    the distance from the joint's axis to the body's points (the lengths of the links in
+    between + the geom's bounding sphere). So the pairs far apart are computed once in a while,
+    the near ones every solve; any change of the placo state (integration, re-synchronisation)
+    is seen as a joint-angle difference.
+    """
+
+    def __init__(self, robot: placo.HumanoidRobot, constraint: Any, slack: float = 1e-4) -> None:
+        self.robot = robot
+        self.constraint = constraint
+        self.slack = float(slack)
+        self._model = robot.model
+        self._cm = robot.collision_model
+        self.pairs = [(int(cp.first), int(cp.second)) for cp in self._cm.collisionPairs]
+        self._objs = [pin.CollisionPair(i, j) for i, j in self.pairs]
+        self._full = self._cm.copy()
+        self._data = self._model.createData()
+        self._gdata = pin.GeometryData(self._full)
+        self._results = list(self._gdata.distanceResults)  # live views, refreshed per compute
+        self._lip = _pair_lipschitz(self._model, self._full, self.pairs)  # (pairs, nq) [m/rad]
+        self._active = set(range(len(self.pairs)))  # pairs our GeometryData computes
+        #: a computed pair farther than trigger + slack + this [m] is no longer computed
+        #: (until its certificate runs out); nearer ones stay active (no toggling every tick)
+        self.hysteresis = 0.01
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the certificates (every pair computed at the next update)."""
+        self._q: np.ndarray | None = None
+        self._bound = np.full(len(self.pairs), -np.inf)  # certified lower bounds of d [m]
+        self._near: list[int] | None = None  # the pairs left in the collision model
+        self.computed = 0  # pair distances computed so far (diagnostics)
+
+    def distances(self) -> list[float]:
+        """Distance [m] of every pair (full list, in order) at the robot's current state."""
+        for k in range(len(self.pairs)):
+            self._gdata.activateCollisionPair(k)
+        self._active = set(range(len(self.pairs)))
+        pin.computeDistances(self._model, self._data, self._full, self._gdata,
+                             np.asarray(self.robot.state.q))
+        return [r.min_distance for r in self._results]
+
+    def update(self) -> int:
+        """Keep only the possibly near pairs in the robot's collision model; returns their
+        number."""
+        q = np.array(self.robot.state.q)
+        bound = self._bound
+        if self._q is not None:
+            bound -= self._lip @ np.abs(q - self._q)
+        self._q = q
+        lim = self.constraint.self_collisions_trigger + self.slack
+        need = (bound < lim).nonzero()[0].tolist()
+        near: list[int] = []
+        if need:
+            gd, active = self._gdata, self._active
+            for k in need:
+                if k not in active:
+                    gd.activateCollisionPair(k)
+                    active.add(k)
+            pin.computeDistances(self._model, self._data, self._full, gd, q)
+            res = self._results
+            far = lim + self.hysteresis
+            for k in need:
+                d = res[k].min_distance
+                bound[k] = d
+                if d < lim:
+                    near.append(k)
+                elif d > far:  # far for a while: no longer computed
+                    gd.deactivateCollisionPair(k)
+                    active.discard(k)
+            self.computed += len(need)
+        if near != self._near:
+            self._set(near)
+        return len(near)
+
+    def restore(self) -> None:
+        """Every pair back in the robot's collision model (and the certificates dropped)."""
+        self._set(list(range(len(self.pairs))))
+        self.reset()
+
+    def _set(self, keep: list[int]) -> None:
+        """The robot's collision model = the pairs ``keep`` (increasing indices), in order."""
+        cm = self._cm
+        cm.removeAllCollisionPairs()
+        for k in keep:
+            cm.addCollisionPair(self._objs[k])
+        self._near = keep
+
+
+_REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
+
+
+def _pair_lipschitz(model: pin.Model, geoms: pin.GeometryModel,
+                    pairs: list[tuple[int, int]]) -> np.ndarray:
+    """(pairs, nq) bounds [m/rad]: how fast each pair's distance can change per radian of each
+    joint (0 for the free flyer and the joints that move both bodies alike).
+
+    For a revolute joint ``j`` on the kinematic path between the pair's two parent joints, the
+    body beyond ``j`` turns about ``j``'s axis; its points are at most ``reach(j, geom)`` from
+    the axis: the joint-to-joint translations from ``j`` down to the geom's parent joint, the
+    geom placement's translation and its bounding-sphere radius (triangle inequality; valid in
+    every configuration). Raises ValueError for a joint that is not revolute (one dof)."""
+    parents = list(model.parents)
+    lengths = [float(np.linalg.norm(p.translation)) for p in model.jointPlacements]
+
+    def chain(j: int) -> list[int]:  # joint j and its ancestors, j first, root (0) excluded
+        out = []
+        while j > 0:
+            out.append(j)
+            j = parents[j]
+        return out
+
+    def reach(g: int) -> dict[int, float]:  # joint -> bound on |point of geom - joint origin|
+        go = geoms.geometryObjects[g]
+        shape = go.geometry
+        shape.computeLocalAABB()
+        r = (float(np.linalg.norm(go.placement.translation))
+             + float(np.linalg.norm(shape.aabb_center)) + float(shape.aabb_radius)
+             + float(shape.getSweptSphereRadius()))
+        out = {}
+        for j in chain(int(go.parentJoint)):
+            out[j] = r
+            r += lengths[j]  # from j's parent joint to j
+        return out
+
+    lip = np.zeros((len(pairs), model.nq))
+    for k, (a, b) in enumerate(pairs):
+        ra, rb = reach(a), reach(b)
+        for side, other in ((ra, rb), (rb, ra)):
+            for j, r in side.items():
+                if j in other:
+                    continue  # moves both bodies alike
+                if model.joints[j].shortname() not in _REVOLUTE:
+                    raise ValueError(f"joint {model.names[j]!r} on a self-collision pair's "
+                                     "path is not a one-dof revolute joint")
+                lip[k, model.idx_qs[j]] = 1.01 * r + 1e-6  # rounding headroom
+    return lip
 
 
 def _apply_limits(robot: placo.HumanoidRobot, cfg: ControllerConfig) -> None:
@@ -183,7 +349,8 @@ def build_wbc(cfg: ControllerConfig, *, self_collision: bool | None = None,
     poly.configure("com_polygon", "hard", 1.0)
     prob = WBCProblem(robot=robot, solver=solver, feet=feet, com=com, com_polygon=poly,
                       trunk=trunk, posture=posture, self_collision=sc,
-                      q_idx=robot_model.placo_q_indices(robot), config=cfg)
+                      q_idx=robot_model.placo_q_indices(robot), config=cfg,
+                      near_pairs=None if sc is None else NearPairs(robot, sc))
     prob.set_polygon(prob.support_polygon(SIDES))
     return prob
 
@@ -204,6 +371,8 @@ def solve_wbc(prob: WBCProblem) -> np.ndarray:
 
     Raises whatever placo raises on an infeasible problem (the caller's fail-safe handles it).
     """
+    if prob.near_pairs is not None:
+        prob.near_pairs.update()  # the far pairs give no row: not computed by placo
     prob.solver.solve(True)
     prob.robot.update_kinematics()
     return prob.joints()

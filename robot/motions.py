@@ -6,10 +6,10 @@ swing-foot offsets are defined there) is interpolated here with minimum-jerk seg
 velocity and acceleration at every keyframe). Patterns start and end exactly at the guard pose,
 so they chain. :func:`sample_demonstration` draws one demonstration with random variation.
 
-Arm keys are joint deltas. Both legs are solved frame by frame from the trunk pose and the swing
-foot pose with the analytic leg IK :func:`mimetic_robot.leg_ik.leg_ik`, so in double support both
-soles stay exactly at their guard-pose places, flat, and the swing foot follows a smooth
-Cartesian path.
+Arm keys are joint deltas. Both legs are solved for every frame from the trunk pose and the
+swing foot pose with the analytic leg IK (:func:`mimetic_robot.leg_ik.leg_ik`'s closed form,
+vectorised over the frames; bitwise the per-frame result), so in double support both soles stay
+exactly at their guard-pose places, flat, and the swing foot follows a smooth Cartesian path.
 
 Parameters of :func:`sample_demonstration`:
 
@@ -183,9 +183,83 @@ def _key_params(
     return _KeyParams(stance, arms, swing)
 
 
-def _pose(stance: np.ndarray, arms: np.ndarray, swing: np.ndarray) -> np.ndarray:
-    q = np.array(STAND_POSE, dtype=float) + arms
-    q[:12] = legs_from_stance(stance, {"left": swing[0], "right": swing[1]})
+def _rot_y_batch(a: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotations about +y by ``a`` (T,) [rad] (as :func:`rot_y`, row by row)."""
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[:, 0, 0] = out[:, 2, 2] = c
+    out[:, 0, 2] = s
+    out[:, 2, 0] = -s
+    out[:, 1, 1] = 1.0
+    return out
+
+
+def _rot_x_batch(a: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotations about +x by ``a`` (T,) [rad]."""
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[:, 1, 1] = out[:, 2, 2] = c
+    out[:, 1, 2] = -s
+    out[:, 2, 1] = s
+    out[:, 0, 0] = 1.0
+    return out
+
+
+def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Stacked matrix (T, 3, 3) times vectors (T, 3) or one vector (3,): numpy's matmul, which
+    rounds each product exactly as the single-frame ``m[i] @ v[i]`` does (einsum does not)."""
+    if v.ndim == 1:
+        return m @ v
+    return (m @ v[..., None])[..., 0]
+
+
+def _legs_batch(stance: np.ndarray, swing: np.ndarray) -> np.ndarray:
+    """:func:`legs_from_stance` for T frames at once: stance (T, 4), swing offsets (T, 2, 4)
+    (left, right) -> leg joints (T, 12) [rad]; the same closed form as
+    :func:`mimetic_robot.leg_ik.leg_ik`, vectorised over the frames with the same operations
+    in the same order (numpy's ufuncs and matmul round per element as on single frames), so
+    the result is bitwise that of the per-frame functions (a closed loop amplifies even 1e-15
+    rad differences into different runs)."""
+    geo = leg_geometry()
+    feet = _guard_feet()
+    a, b = geo.thigh, geo.shank
+    off_a = geo.ankle_to_foot["left"]
+    drop, lean, side, back = stance.T
+    pos = np.stack([-back, side, stand_height() - drop], axis=1)
+    rot = _rot_y_batch(lean)
+    out = np.empty((len(stance), 12))
+    for k, name in enumerate(LEG_JOINTS):
+        off = swing[:, k]
+        out_y = 1.0 if name == "left" else -1.0
+        moved = off.any(axis=1)  # a planted foot: its guard place, flat (exactly)
+        foot = np.where(moved[:, None], feet[name] + np.stack(
+            [off[:, 0], out_y * off[:, 1], off[:, 2]], axis=1), feet[name])
+        frot = np.where(moved[:, None, None], _rot_y_batch(off[:, 3]), np.eye(3))
+        hip = pos + _mv(rot, geo.hip[name])
+        ankle = foot - _mv(frot, off_a)
+        frot_t = np.swapaxes(frot, 1, 2)
+        r = _mv(frot_t, hip - ankle)
+        c = np.linalg.norm(r, axis=1)
+        knee = np.arccos(np.clip((c * c - a * a - b * b) / (2.0 * a * b), -1.0, 1.0))
+        alpha = np.arcsin(np.clip(a / np.maximum(c, 1e-9) * np.sin(np.pi - knee), -1.0, 1.0))
+        ankle_roll = np.arctan2(r[:, 1], r[:, 2])
+        ankle_pitch = -np.arctan2(r[:, 0], np.sign(r[:, 2]) * np.hypot(r[:, 1], r[:, 2])) - alpha
+        m = np.swapaxes(rot, 1, 2) @ frot  # trunk_rot.T @ foot_rot, then left to right
+        m = m @ _rot_x_batch(-ankle_roll) @ _rot_y_batch(-ankle_pitch - knee)
+        hip_yaw = np.arctan2(-m[:, 0, 1], m[:, 1, 1])
+        cz, sz = np.cos(hip_yaw), np.sin(hip_yaw)
+        hip_roll = np.arctan2(m[:, 2, 1], -m[:, 0, 1] * sz + m[:, 1, 1] * cz)
+        hip_pitch = np.arctan2(-m[:, 2, 0], m[:, 2, 2])
+        out[:, 6 * k:6 * k + 6] = np.stack(
+            [hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll], axis=1)
+    return out
+
+
+def _poses(stance: np.ndarray, arms: np.ndarray, swing: np.ndarray) -> np.ndarray:
+    """Joint frames (T, 20) [rad] from per-frame stance (T, 4), arm deltas (T, 20) and swing
+    offsets (T, 2, 4)."""
+    q = np.asarray(STAND_POSE, dtype=float) + arms
+    q[:, :12] = _legs_batch(stance, swing)
     return q
 
 
@@ -240,7 +314,7 @@ def sample_demonstration(
 
     st, ar, sw = lerp(params.stance), lerp(params.arms), lerp(params.swing)
     lo, hi = joint_limits()
-    q = np.stack([_pose(st[i], ar[i], sw[i]) for i in range(t.size)])
+    q = _poses(st, ar, sw)
     q = np.clip(q, lo + _LIMIT_MARGIN, hi - _LIMIT_MARGIN)
     q[0] = q[-1] = GUARD_POSE
     support = np.array([keys[i].support for i in seg], dtype="<U6")

@@ -241,3 +241,18 @@ def test_patterns_open_loop_on_servos_stay_up(name: str) -> None:
     assert min_z > M.stand_height() - 0.12
     assert n_self == 0
     np.testing.assert_allclose(d.xpos[trunk, 2], M.stand_height(), atol=0.01)
+
+
+def test_batched_legs_equal_the_per_frame_ik_bitwise() -> None:
+    """sample_demonstration solves all frames' legs at once; the result must be bitwise that of
+    legs_from_stance frame by frame (a closed loop turns 1e-15 rad into different runs)."""
+    rng = np.random.default_rng(7)
+    n = 60
+    stance = rng.normal(0.0, 0.02, (n, 4))
+    swing = rng.normal(0.0, 0.03, (n, 2, 4))
+    swing[:20] = 0.0  # both feet planted
+    swing[20:40, 0] = 0.0  # left planted, right swinging
+    batch = MO._legs_batch(stance, swing)
+    single = np.stack([MO.legs_from_stance(stance[i], {"left": swing[i, 0], "right": swing[i, 1]})
+                       for i in range(n)])
+    assert np.array_equal(batch, single)
