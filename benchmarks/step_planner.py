@@ -5,8 +5,10 @@ swing feet tried, :meth:`~mimetic_control.step_planner.StepPlanner.plan_from_dou
 single support (:meth:`~mimetic_control.step_planner.StepPlanner.plan`, re-planning during a
 swing) -- with capture points from inside the feet to far outside (plans of 1 to
 ``max_steps`` steps), and reports the wall time per call {median, p99} [ms], the mean number of
-planned steps, and one QP solve through the persistent OSQP workspace against one through
-``qpsolvers.solve_problem`` (which sets OSQP up again on every call), in the same run.
+planned steps, one QP solve through the persistent OSQP workspace against one through
+``qpsolvers.solve_problem`` (which sets OSQP up again on every call), in the same run, and the
+re-planning of a landing during a swing (``replan_landing_ms``: the closed form,
+:meth:`~mimetic_control.step_planner.StepPlanner.landing`).
 Timings on a shared machine are noisy: medians and p99 over many calls.
 
 ``python -m mimetic_benchmarks.step_planner [--n N]`` prints the JSON.
@@ -73,9 +75,15 @@ def planner_times(cfg: ControllerConfig, n: int = 500, seed: int = 0) -> dict[st
         xi = left[:2] + rng.uniform(-0.1, 0.1, 2)
         for pl, acc in ((ws, t_ws), (qs, t_qs)):
             _timed(lambda pl=pl, xi=xi: pl.plan(xi, "left", left, right[:2]), acc)
+    # the re-planning during a swing (every tick): the landing with the timing kept
+    t_land: list[tuple[float, float]] = []
+    for _ in range(n):
+        xi = left[:2] + rng.uniform(-0.12, 0.12, 2)
+        rest = float(rng.uniform(0.0, sc.step_time_nominal_s))
+        _timed(lambda xi=xi, r=rest: planner.landing(xi, "left", left, r), t_land)
     return {"plan_from_double_ms": _stats(t_double), "plan_single_ms": _stats(t_single),
             "mean_steps": float(np.mean(steps)), "one_step_workspace_ms": _stats(t_ws),
-            "one_step_qpsolvers_ms": _stats(t_qs), "n": n}
+            "one_step_qpsolvers_ms": _stats(t_qs), "replan_landing_ms": _stats(t_land), "n": n}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -198,6 +198,10 @@ class SteppingConfig(Config):
     return_delay_s: float = field(lo=0.0, hi=5.0, unit="s")
     return_swing_s: float = field(lo=0.05, hi=5.0, unit="s")
     return_tolerance_m: float = field(lo=0.0, hi=0.2, unit="m")
+    return_calm_mps: float = field(gt=0.0, hi=1.0, unit="m/s", doc="step back only once the "
+                                   "measured CoM is slower than this")
+    return_wait_s: float = field(lo=0.0, hi=10.0, unit="s", doc="never that calm within this "
+                                 "after return_delay_s: stay where the feet are")
 
     def validate(self) -> tuple[str, str] | None:
         if self.step_time_max_s <= self.step_time_min_s:
@@ -241,6 +245,17 @@ class ControllerConfig(Config):
     def substeps(self) -> int:
         """Physics steps per WBC tick."""
         return int(round(self.rates.physics_hz / self.rates.wbc_hz))
+
+
+def packaged_config(name: str) -> Path | None:
+    """The controller YAML shipped in this package under ``name`` (``default``,
+    ``stepping_off``: a file ``configs/<name>.yaml`` next to default.yaml), or None when
+    ``name`` is not a bare packaged name (a path, or no such file). Installed, only these
+    files are there: a scenario names them so, not by a path into the source tree."""
+    if not name or name != Path(name).name or name.endswith((".yaml", ".yml")):
+        return None
+    p = DEFAULT_CONFIG_PATH.parent / f"{name}.yaml"
+    return p if p.is_file() else None
 
 
 def load_config(path: str | Path | None = None) -> ControllerConfig:

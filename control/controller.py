@@ -5,6 +5,8 @@ Per WBC tick (:meth:`WholeBodyController.step`):
 1. reference check (a NaN reference is counted and replaced by the last finite one), Ruckig
    smoothing (:mod:`mimetic_control.smoothing`);
 2. measurement check (a non-finite measurement is counted, the last safe command is held);
+   the measurement turned into the plan's heading (:class:`mimetic_control.geometry.
+   PlanHeading`: the robot yaws over a fight, the plan keeps its heading);
 3. push recovery by stepping (:mod:`mimetic_control.stepping`): when the measured capture point
    leaves the support polygon, a planned step; while it lasts the reference is replaced by the
    guard pose (through the smoother) and its labels by the step's; at a recovery step's
@@ -36,7 +38,7 @@ import numpy as np
 from mimetic_control.balance import BalanceFeedback
 from mimetic_control.config import ControllerConfig
 from mimetic_control.failsafe import FailSafe
-from mimetic_control.geometry import signed_margin
+from mimetic_control.geometry import PlanHeading, signed_margin
 from mimetic_control.measurement import Measurement
 from mimetic_control.reference import SUPPORT_LABELS
 from mimetic_control.smoothing import RuckigSmoother
@@ -101,6 +103,7 @@ class WholeBodyController:
         self.balance = BalanceFeedback(cfg)
         self.schedule = SupportSchedule(cfg, self.prob, self.ref_robot, self.balance.omega)
         self.recovery = StepRecovery(cfg, self.schedule, self.balance.omega)
+        self.heading = PlanHeading()  # the measurement turned into the plan's heading
         lo, hi = robot_model.joint_limits()
         self.failsafe = FailSafe(robot_model.STAND_POSE, lo, hi,
                                  cfg.failsafe.max_command_step_rad,
@@ -118,6 +121,7 @@ class WholeBodyController:
         p.robot.update_kinematics()
         self.schedule.reset()
         self.recovery.reset()
+        self.heading.reset()
         self.t = 0.0
         self.com_offset = np.asarray(p.robot.com_world())[:2] - self._feet_center(SIDES)
         self.com_nominal = np.asarray(p.robot.com_world())[:2].copy()
@@ -301,7 +305,10 @@ class WholeBodyController:
                                   f"one of {', '.join(SUPPORT_LABELS)}", field="support")
         rec = self.recovery
         finite = meas.finite()
-        if finite:
+        if finite:  # the measured robot turned into the plan's heading (it yaws in a fight)
+            sides = self.schedule.sides()
+            meas = self.heading.turn(meas, {s: self.prob.feet[s].T_world_frame for s in sides},
+                                     sides)
             rec.update(t, meas, label)
         if rec.holding:  # the pattern abandoned for a recovery: the guard pose, smoothed
             self.q_smooth = self.smoother.update(robot_model.STAND_POSE, self._zero,

@@ -33,6 +33,9 @@ answer is too quick for its distance). A step *captures* when its predicted capt
 lies ``capture_margin_m`` inside the double-support polygon after touchdown; otherwise the
 next step is planned from there (stance and swing swapped, after ``double_support_s``), up to
 ``max_steps``; a plan still not captured reports ``needs_more_steps`` and the residual.
+Re-planning during a swing keeps its timing (:meth:`StepPlanner.landing`): with ``tau`` fixed
+the cost is isotropic in ``u``, so the optimum is the unconstrained one projected onto the
+landing region (a convex polygon) -- OSQP's answer without a solver call.
 
 Units: metres, seconds, radians; world frame x forward, y left; foot poses ``(x, y, yaw)``.
 """
@@ -48,7 +51,15 @@ import osqp
 import qpsolvers
 import scipy.sparse as sp
 from mimetic_control.config import SteppingConfig
-from mimetic_control.geometry import convex_hull, foot_corners, signed_margin
+from mimetic_control.geometry import (  # noqa: F401 - nearest_in_polygon: re-exported
+    convex_hull,
+    foot_corners,
+    nearest_in_polygon,
+    nearest_point,
+    predict_capture_point,
+    reach_region,
+    signed_margin,
+)
 
 from mimetic.errors import DataFormatError
 
@@ -117,26 +128,6 @@ def _finite(name: str, value: object, n: int) -> np.ndarray:
     return a
 
 
-def nearest_in_polygon(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """The point of a CCW convex polygon (N, 2) [m] nearest to ``point`` (itself if inside)."""
-    pt = np.asarray(point, dtype=float)
-    if signed_margin(pt, polygon) >= 0.0:
-        return pt.copy()
-    a, e = polygon, np.roll(polygon, -1, axis=0) - polygon  # edges a -> a + e
-    s = np.clip(((pt - a) * e).sum(axis=1) / np.maximum((e * e).sum(axis=1), 1e-18), 0.0, 1.0)
-    c = a + s[:, None] * e
-    return c[int(np.argmin(((c - pt) ** 2).sum(axis=1)))].copy()
-
-
-def predict_capture_point(xi: np.ndarray, polygon: np.ndarray, omega: float, horizon_s: float,
-                          cop_fraction: float = 1.0) -> np.ndarray:
-    """Capture point (2,) [m] after ``horizon_s`` [s] of LIP dynamics with the CoP held
-    ``cop_fraction`` of the way from the polygon's centroid to its point nearest ``xi``."""
-    c = polygon.mean(axis=0)
-    p = c + cop_fraction * (nearest_in_polygon(xi, polygon) - c)
-    return p + (np.asarray(xi, dtype=float) - p) * math.exp(omega * horizon_s)
-
-
 class StepPlanner:
     """Plans capture steps (see the module docstring for the QP).
 
@@ -171,6 +162,11 @@ class StepPlanner:
                                           [-1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]]))
         w, dg = cfg.nominal_width_m, cfg.reach_diagonal_m
         self._h = np.array([dg + w, dg - w, dg + w, dg - w])
+        try:  # the landing region of u (re-planning in closed form, :meth:`landing`)
+            self._reach = reach_region(self._G.toarray()[:, :2], self._h, (
+                -cfg.reach_backward_m, cfg.reach_forward_m, self.y_min, cfg.reach_outward_m))
+        except ValueError as exc:
+            raise StepPlanError(f"no landing region: {exc}", field="reach_diagonal_m") from exc
         self._ws = osqp.OSQP()
         A = sp.vstack([self._G, sp.eye(3)], format="csc")
         # set up once with a typical cost (OSQP scales the problem from it); the sparsity
@@ -208,13 +204,33 @@ class StepPlanner:
         g = self._grow
         return signed_margin((cx + (x - cx) * g, cy + (y - cy) * g), polygon)
 
-    def needs_step(self, capture_point: np.ndarray, polygon: np.ndarray) -> bool:
-        """True when the capture point (2,) [m], predicted ``predict_s`` ahead, is less than
-        ``trigger_margin_m`` inside the support polygon (N, 2) [m] (CCW)."""
-        xi = _finite("capture_point", capture_point, 2)
-        pred = predict_capture_point(xi, polygon, self.omega, self.cfg.predict_s,
-                                     self.cfg.cop_fraction)
-        return signed_margin(pred, polygon) < self.cfg.trigger_margin_m
+    def landing(self, capture_point: np.ndarray, stance: str, stance_pose: np.ndarray,
+                remaining_s: float) -> tuple[float, float]:
+        """Where the swing foot lands (x, y) [m] touching down ``remaining_s`` [s] from now:
+        :meth:`plan`'s first step with its timing fixed, in closed form (module docstring;
+        plain floats). Raises StepPlanError on a non-finite input or an unknown side."""
+        x, y = float(capture_point[0]), float(capture_point[1])
+        sx, sy, yaw = (float(v) for v in stance_pose[:3])
+        if not all(map(math.isfinite, (x, y, sx, sy, yaw, remaining_s))) or \
+                stance not in SIDE_SIGN:
+            raise StepPlanError(f"landing({capture_point!r}, {stance!r}, {stance_pose!r}, "
+                                f"{remaining_s!r}): expected finite numbers and left/right",
+                                field="capture_point")
+        cfg = self.cfg
+        sgn = -SIDE_SIGN[stance]  # the swing foot's side
+        c, s = math.cos(yaw), math.sin(yaw)
+        x0, y0 = c * (x - sx) + s * (y - sy), sgn * (c * (y - sy) - s * (x - sx))
+        hl, hw = self.foot_half
+        f = cfg.cop_fraction
+        px, py = f * min(max(x0, -hl), hl), f * min(max(y0, -hw), hw)
+        tau = math.exp(self.omega * max(remaining_s, 0.0))
+        a = 1.0 - cfg.capture_blend
+        wc, wn = cfg.weight_capture, cfg.weight_nominal
+        k = 1.0 / (wc * a * a + wn)
+        ux, uy = nearest_point(k * wc * a * (px + (x0 - px) * tau),
+                               k * (wc * a * (py + (y0 - py) * tau) + wn * cfg.nominal_width_m),
+                               self._reach)
+        return sx + c * ux - s * sgn * uy, sy + s * ux + c * sgn * uy
 
     # ------------------------------------------------------------------ planning
     def plan(self, capture_point: np.ndarray, stance: str, stance_pose: np.ndarray,

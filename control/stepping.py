@@ -8,20 +8,26 @@ swing foot, where and when it lands; the schedule takes it as a
 :class:`~mimetic_control.support.ScriptedStep` (swing foot released at once, no weight shift);
 at touchdown the capture point is checked again and another step taken while it is still
 outside (at most ``max_steps``) -> ``recovered``: feet planted, CoM re-centred; after
-``return_delay_s`` in double support the last stepped foot steps back to its guard placement
-relative to the other (a slow step with the usual weight shift; ``return_step``) ->
-``returning`` -> ``idle``. While not ``idle`` the reference pattern is abandoned: the smoother
-is fed the guard pose (so the switch is jerk-limited) with a ``double`` label; the reference
-is followed again once idle and its own label is ``double`` (the pattern is resumed -- or
-replaced by whatever the decision loop says then).
+``return_delay_s`` in double support, once the measured CoM moves slower than
+``return_calm_mps``, the last stepped foot steps back to its guard placement relative to the
+other (a slow step with the usual weight shift; ``return_step``) -> ``returning`` -> ``idle``
+(never that calm within ``return_wait_s`` more: ``idle`` where the feet are). While not
+``idle`` the reference pattern is abandoned: the smoother is fed the guard pose (so the switch
+is jerk-limited) with a ``double`` label; the reference is followed again once idle and its
+own label is ``double`` (the pattern is resumed -- or replaced by whatever the decision loop
+says then).
 
 Capture points are measured in the world and expressed in the planned world by the offset
-between the measured and the planned support feet (as the balance feedback does).
+between the measured and the planned support feet (as the balance feedback does), after the
+controller has turned the measurement into the plan's heading
+(:func:`~mimetic_control.geometry.in_plan_heading`: the robot yaws over a fight while the plan
+keeps its heading).
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from mimetic_control.config import ControllerConfig
@@ -99,8 +105,12 @@ class StepRecovery:
         elif self._maybe_step(t, meas):
             return
         elif self.state == "recovered" and sched.phase == "double":
-            if t - self.t_state >= self.sc.return_delay_s:
-                if not self._return_step(t):
+            waited = t - self.t_state - self.sc.return_delay_s
+            v = meas.com_vel
+            calm = math.hypot(float(v[0]), float(v[1])) < self.sc.return_calm_mps
+            if waited >= 0.0 and (calm or waited >= self.sc.return_wait_s
+                                  or not self.sc.return_step):
+                if not (calm and self._return_step(t)):
                     self._set("idle", t)
         elif self.state == "returning" and not busy and sched.phase == "double":
             self._set("idle", t)
@@ -124,8 +134,9 @@ class StepRecovery:
         self.t_state = t
 
     def _capture_point(self, meas: Measurement, sides: tuple[str, ...]) -> tuple[float, float]:
-        """Measured capture point (x, y) [m] in the planned world (the support feet's offset);
-        plain floats: this runs every tick."""
+        """Measured capture point (x, y) [m] in the planned world (the support feet's offset;
+        the controller has turned the measurement into the plan's heading); plain floats:
+        this runs every tick."""
         feet = self.schedule.prob.feet
         om = self.omega
         c, v = meas.com, meas.com_vel
@@ -226,7 +237,7 @@ class StepRecovery:
 
     def _replan(self, t: float, meas: Measurement) -> None:
         """During a recovery step's swing, every ``replan_every`` ticks: where it lands, from
-        the capture point measured now (its timing kept)."""
+        the capture point measured now (its timing kept: the planner's closed form)."""
         sched = self.schedule
         step = sched.step
         self.ticks += 1
@@ -238,13 +249,14 @@ class StepRecovery:
         total = step.swing_s + step.land_s
         if elapsed >= step.swing_s - self.cfg.wbc_dt:
             return
+        t0 = time.perf_counter()
         xi = self._capture_point(meas, (st,))
-        feet = sched.prob.feet
-        plan = self.planner.plan(xi, st, pose2d(np.asarray(feet[st].T_world_frame)),
-                                 step.start[:2, 3], elapsed_s=min(elapsed, total - 1e-3),
-                                 max_steps=1, duration_s=total)
-        self.plan_s.append(plan.solve_s)
-        step.target[:2, 3] = plan.first.position
+        # the planner's QP with the timing kept, in closed form (StepPlanner.landing)
+        x, y = self.planner.landing(xi, st, pose2d(np.asarray(sched.prob.feet[st].T_world_frame)),
+                                    max(total - elapsed, 1e-3))
+        step.target[0, 3] = x
+        step.target[1, 3] = y
+        self.plan_s.append(time.perf_counter() - t0)
 
     def _return_step(self, t: float) -> bool:
         """Step the last stepped foot back to its guard placement (False: already there)."""

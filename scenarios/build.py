@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mimetic_control.config import ControllerConfig, load_config
+from mimetic_control.config import ControllerConfig, load_config, packaged_config
 from mimetic_control.loop import Push
 from mimetic_control.probe import ProbeReference
 from mimetic_control.reference import ConstantReference, ReferenceSource, Segment, SegmentReference
@@ -127,9 +127,13 @@ def make_pushes(spec: ScenarioSpec) -> list[Push]:
 
 
 def controller_config(spec: ScenarioSpec, scenario_path: Path | None) -> ControllerConfig:
-    """The controller config named by the scenario (``default`` = the packaged one)."""
+    """The controller config named by the scenario (``default`` = the packaged one; a
+    packaged name such as ``stepping_off``; else a path relative to the scenario)."""
     if spec.controller == "default":
         return load_config()
+    packaged = packaged_config(spec.controller)
+    if packaged is not None:
+        return load_config(packaged)
     p = Path(spec.controller)
     if not p.is_absolute() and scenario_path is not None:
         p = scenario_path.parent / p

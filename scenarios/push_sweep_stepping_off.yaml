@@ -1,9 +1,10 @@
 # The same sweep as push_sweep.yaml with push recovery by stepping switched off
-# (controller: control/configs/stepping_off.yaml = default.yaml with stepping.enabled false).
+# (controller: stepping_off, the packaged control/configs/stepping_off.yaml = default.yaml
+# with stepping.enabled false).
 # `mimetic run scenarios/push_sweep_stepping_off.yaml` prints the table (directions x during).
 name: push_sweep_stepping_off
 description: the push sweep with stepping off (the limits the soles alone give)
-controller: ../control/configs/stepping_off.yaml
+controller: stepping_off     # packaged with mimetic_control (control/configs/)
 duration_s: 3.1              # a standing run: push_time + duration + settle_s
 reference:
   kind: stand

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from mimetic_control.config import packaged_config
 from mimetic_control.render import PassiveViewer, VideoRecorder
 from mimetic_scenarios.build import controller_config, make_imitation
 from mimetic_scenarios.expect import evaluate_expectations
@@ -66,7 +67,7 @@ def run_inputs(spec: ScenarioSpec, path: Path, source: str | None) -> list[Path]
     the person's motion file, the fight's model folder."""
     inputs = [path]
     if spec.controller != "default":
-        c = Path(spec.controller)
+        c = packaged_config(spec.controller) or Path(spec.controller)
         inputs.append(c if c.is_absolute() else path.parent / c)
     person = source if source is not None else (spec.imitate.source if spec.imitate else "")
     if person and not person.startswith("udp:"):

@@ -9,7 +9,7 @@ Example::
     name: kick_left
     description: repeated left kicks with random varied demonstrations
     duration_s: 10.0
-    controller: default          # or a controller YAML path relative to this file
+    controller: default          # a packaged name (stepping_off) or a YAML path
     reference:
       kind: repeat               # stand | repeat | switch_storm
       patterns: [kick_left]

@@ -4,13 +4,16 @@ tolerances (the full table is ``mimetic run scenarios/push_sweep.yaml``)."""
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from mimetic_control.config import DEFAULT_CONFIG_PATH, load_config
+from mimetic_control.config import DEFAULT_CONFIG_PATH, load_config, packaged_config
 from mimetic_control.loop import run_closed_loop
 from mimetic_control.support import PHASE_CODES
+from mimetic_scenarios.build import controller_config
 from mimetic_scenarios.runner import (
     pattern_reference,
     push_sweep,
@@ -90,3 +93,28 @@ def test_sweep_spec_and_window_errors() -> None:
     shipped = load_scenario(resolve_scenario_path("push_sweep")).push_sweep
     assert shipped is not None and len(shipped.directions) == 8
     assert shipped.during[:3] == ("stand", "kick_left", "kick_right")
+
+
+def test_a_scenario_names_a_packaged_controller(tmp_path: Path) -> None:
+    # `controller: stepping_off` is the YAML shipped in mimetic_control, found from a scenario
+    # anywhere (installed, ../control/configs/ does not exist); a path stays a path
+    src = resolve_scenario_path("push_sweep_stepping_off")
+    spec = load_scenario(src)
+    assert spec.controller == "stepping_off"
+    moved = tmp_path / "elsewhere.yaml"
+    moved.write_text(src.read_text())
+    off = controller_config(load_scenario(moved), moved)
+    assert not off.stepping.enabled and off == load_config(
+        DEFAULT_CONFIG_PATH.parent / "stepping_off.yaml")
+    assert packaged_config("default") == DEFAULT_CONFIG_PATH
+    for not_packaged in ("../control/configs/stepping_off.yaml", "stepping_off.yaml",
+                         "no_such_config", ""):
+        assert packaged_config(not_packaged) is None
+    mine = tmp_path / "mine.yaml"
+    text = DEFAULT_CONFIG_PATH.read_text()
+    mine.write_text(text.replace("stepping:" + text.split("stepping:", 1)[1].split("\n")[0]
+                                 + "\n  enabled: true", "stepping:\n  enabled: false", 1))
+    by_path = dataclasses.replace(spec, controller="mine.yaml")
+    assert not controller_config(by_path, moved).stepping.enabled
+    with pytest.raises(ConfigError, match="no_such_config"):
+        controller_config(dataclasses.replace(spec, controller="no_such_config"), moved)

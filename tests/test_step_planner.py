@@ -246,15 +246,45 @@ def test_qp_optimum_against_a_grid_and_qpsolvers() -> None:
 
 
 def test_trigger_predicts_the_capture_point() -> None:
-    pl = planner(predict_s=0.05, trigger_margin_m=0.0)
+    pl = planner(predict_s=0.05)
     poly = np.array([[0.05, 0.086], [-0.05, 0.086], [-0.05, -0.086], [0.05, -0.086]])
-    assert not pl.needs_step(np.array([0.0, 0.0]), poly)
-    assert pl.needs_step(np.array([0.07, 0.0]), poly)       # outside now
+    assert pl.predicted_margin(0.0, 0.0, poly) > 0.04
+    assert pl.predicted_margin(0.07, 0.0, poly) < -0.02      # outside now
     # inside now (4.5 mm from the toe edge) but out within 50 ms
-    assert pl.needs_step(np.array([0.0455, 0.0]), poly)
-    assert not planner(predict_s=0.0).needs_step(np.array([0.0455, 0.0]), poly)
+    assert pl.predicted_margin(0.0455, 0.0, poly) < 0.0
+    assert planner(predict_s=0.0).predicted_margin(0.0455, 0.0, poly) == pytest.approx(0.0045)
     pred = predict_capture_point(np.array([0.0455, 0.0]), poly, OMEGA, 0.05, 0.5)
     assert pred[0] > 0.05
+    # the float fast path inside and the general prediction agree
+    assert pl.predicted_margin(0.0455, 0.0, poly) == pytest.approx(
+        signed_margin(pred, poly), abs=1e-12)
+
+
+def test_fixed_time_landing_is_the_qp_answer() -> None:
+    """:meth:`StepPlanner.landing` (closed form, the re-planning during a swing) against
+    :meth:`StepPlanner.plan` with the same duration (OSQP), over random states, some with
+    the reach limits binding; and the landing region is the QP's feasible set."""
+    pl = planner()
+    rng = np.random.default_rng(5)
+    bound = 0
+    for stance, st, sw, xi in random_states(300, seed=4):
+        elapsed = float(rng.uniform(0.0, 0.2))
+        total = elapsed + float(rng.uniform(0.01, 0.25))
+        qp = pl.plan(xi, stance, st, sw, elapsed_s=elapsed, max_steps=1, duration_s=total)
+        got = np.array(pl.landing(xi, stance, st, total - elapsed))
+        np.testing.assert_allclose(got, qp.first.position, atol=2e-5)
+        u = local(got, st, qp.first.side)
+        bound += bool(np.isclose(u[0], [-CFG.reach_backward_m, CFG.reach_forward_m]).any()
+                      or np.isclose(u[1], CFG.reach_outward_m))
+    assert bound > 30  # the projection was exercised
+    reach = np.array(pl._reach)
+    assert signed_margin(np.array([0.0, CFG.nominal_width_m]), reach) > 0.0
+    for x, y in reach:
+        assert -CFG.reach_backward_m - 1e-12 <= x <= CFG.reach_forward_m + 1e-12
+        assert pl.y_min - 1e-12 <= y <= CFG.reach_outward_m + 1e-12
+        assert abs(x) + abs(y - CFG.nominal_width_m) <= CFG.reach_diagonal_m + 1e-12
+    with pytest.raises(StepPlanError, match="capture_point"):
+        pl.landing(np.array([math.nan, 0.0]), "left", LEFT, 0.1)
 
 
 def test_bad_input_is_a_clear_error() -> None:

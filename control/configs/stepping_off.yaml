@@ -106,8 +106,11 @@ stepping:                   # push recovery by stepping (mimetic_control.steppin
   stance_load_fraction: 0.2 # a foot carrying less than this of the weight is not stood on
   clearance_m: 0.02         # recovery swing-foot height [m]
   land_fraction: 0.3        # part of the step spent descending
-  return_step: false        # afterwards step back to guard (true: not robust yet, see notes);
+  return_step: false        # afterwards step back to guard (true: a mid-duck forward push of
+                            # 2.5 N s still falls on the way back);
                             # false: a re-centred stance where the feet landed
   return_delay_s: 0.3       # ... after this long in double support [s]
   return_swing_s: 0.4
   return_tolerance_m: 0.01  # ... unless the foot is within this of its guard placement
+  return_calm_mps: 0.05     # ... once the measured CoM moves slower than this [m/s]
+  return_wait_s: 2.0        # ... or give up after this much longer [s]
