@@ -10,9 +10,9 @@ description: "duck, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0316688, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 9.04715e-07, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 1.33419, worse: higher, rel: 0.2, abs: 1}
-  - {metric: tracking_rmse_rad, value: 0.0385457, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: min_com_margin_m, value: 0.0316684, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 9.07699e-07, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 1.33676, worse: higher, rel: 0.2, abs: 1}
+  - {metric: tracking_rmse_rad, value: 0.0385462, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.215541, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.21553, worse: lower, rel: 0.2, abs: 0.003}

@@ -10,9 +10,9 @@ description: "deep ducks, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0208165, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 5.51547e-06, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 3.4141, worse: higher, rel: 0.2, abs: 1}
-  - {metric: tracking_rmse_rad, value: 0.0863379, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: min_com_margin_m, value: 0.0208161, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 3.29068e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 3.41928, worse: higher, rel: 0.2, abs: 1}
+  - {metric: tracking_rmse_rad, value: 0.0863381, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
   - {metric: min_command_limit_margin_rad, value: 0.02, worse: lower, rel: 0.2, abs: 0.003}

@@ -10,9 +10,9 @@ description: "idle_sway, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.046879, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 0.0456917, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 0.367268, worse: higher, rel: 0.2, abs: 1}
-  - {metric: tracking_rmse_rad, value: 0.00850151, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: min_com_margin_m, value: 0.0468779, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 0.0456908, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 0.367266, worse: higher, rel: 0.2, abs: 1}
+  - {metric: tracking_rmse_rad, value: 0.00850143, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.343132, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.343133, worse: lower, rel: 0.2, abs: 0.003}

@@ -10,11 +10,11 @@ description: "kick_left, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0138209, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 8.82875e-07, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 2.43011, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.122938, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0139603, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 8.6328e-07, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 2.43533, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.122943, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 3.75, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0710956, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0710791, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.0228916, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.0228604, worse: lower, rel: 0.2, abs: 0.003}

@@ -10,11 +10,11 @@ description: "kicks pushed in mid single support, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.00934089, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 2.00707e-06, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 5.14188, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.130137, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0110582, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 1.96295e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 4.77171, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.129762, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 2.6, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0631035, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.062706, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.0288235, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.0293131, worse: lower, rel: 0.2, abs: 0.003}

@@ -10,11 +10,11 @@ description: "kick_right, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0141352, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 1.34381e-07, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 3.72491, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.11082, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0141338, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 1.17613e-07, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 3.63057, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.110852, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 3.51, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0636439, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0636134, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
   - {metric: min_command_limit_margin_rad, value: 0.02, worse: lower, rel: 0.2, abs: 0.003}

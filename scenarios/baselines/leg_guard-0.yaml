@@ -10,11 +10,11 @@ description: "leg_guard, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0132169, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 6.48598e-07, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 3.4863, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.0935058, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0132651, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 3.94016e-08, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 3.57639, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.0938208, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 4.28, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0380657, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0379812, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.0398696, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.0400744, worse: lower, rel: 0.2, abs: 0.003}

@@ -10,11 +10,11 @@ description: "leg_guard, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0135453, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 3.99062e-07, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 4.50327, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.0965654, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0138254, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 6.74323e-07, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 4.45338, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.0965572, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 3.54, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0564157, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0562971, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.0271869, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.0274144, worse: lower, rel: 0.2, abs: 0.003}

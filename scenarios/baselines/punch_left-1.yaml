@@ -10,8 +10,8 @@ description: "punch_left, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0477228, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 0.0359136, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_com_margin_m, value: 0.0477223, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 0.0359137, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: max_tilt_deg, value: 0.545743, worse: higher, rel: 0.2, abs: 1}
   - {metric: tracking_rmse_rad, value: 0.0188904, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}

@@ -12,11 +12,11 @@ overrides:  # controller keys changed for this entry
   - {key: balance.max_correction_m, value: 0.1}
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0100998, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 2.00707e-06, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 5.00689, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.131628, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0110385, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 1.96227e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 4.93284, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.131361, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 2.6, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0631449, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0629535, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.0273088, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.0288902, worse: lower, rel: 0.2, abs: 0.003}

@@ -11,11 +11,11 @@ duration_s: 4
 quick: true
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0140561, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 2.7508e-06, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 1.6571, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.00976997, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0140559, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 2.7504e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 1.6572, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.00977025, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 0.34, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.049242, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0489816, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
   - {metric: min_command_limit_margin_rad, value: 0.02, worse: lower, rel: 0.2, abs: 0.003}

@@ -10,11 +10,11 @@ description: "the whole probe: fists, fist to sole, knee to knee"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.00969466, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 1.99353e-06, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 5.35062, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.20482, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.00933475, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 7.30892e-07, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 4.89704, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.204903, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 5.49, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0360331, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0343762, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
   - {metric: min_command_limit_margin_rad, value: 0.02, worse: lower, rel: 0.2, abs: 0.003}

@@ -13,5 +13,5 @@ figures:
   - {metric: min_com_margin_m, value: 0.0354523, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 1.73226e-06, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: max_tilt_deg, value: 3.76706, worse: higher, rel: 0.2, abs: 1}
-  - {metric: tracking_rmse_rad, value: 0.00760084, worse: higher, rel: 0.2, abs: 0.005}
-  - {metric: min_command_limit_margin_rad, value: 0.393984, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: tracking_rmse_rad, value: 0.00760993, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: min_command_limit_margin_rad, value: 0.393963, worse: lower, rel: 0.2, abs: 0.003}

@@ -11,7 +11,7 @@ quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
   - {metric: min_com_margin_m, value: 0.0400871, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 0.0306886, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 0.0306883, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: max_tilt_deg, value: 0.533155, worse: higher, rel: 0.2, abs: 1}
   - {metric: tracking_rmse_rad, value: 0.0141888, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}

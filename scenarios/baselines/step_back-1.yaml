@@ -12,7 +12,7 @@ counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_fai
 figures:
   - {metric: min_com_margin_m, value: 0.0422057, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 0.0348831, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 0.486969, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_tilt_deg, value: 0.486968, worse: higher, rel: 0.2, abs: 1}
   - {metric: tracking_rmse_rad, value: 0.0134813, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
   - {metric: min_command_limit_margin_rad, value: 0.339688, worse: lower, rel: 0.2, abs: 0.003}

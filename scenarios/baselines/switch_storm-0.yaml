@@ -10,9 +10,9 @@ description: "switch_storm, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0253496, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 1.11333e-06, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 2.05468, worse: higher, rel: 0.2, abs: 1}
-  - {metric: tracking_rmse_rad, value: 0.0322396, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: min_com_margin_m, value: 0.0253583, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 1.11222e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 2.0538, worse: higher, rel: 0.2, abs: 1}
+  - {metric: tracking_rmse_rad, value: 0.032239, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.16279, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.162774, worse: lower, rel: 0.2, abs: 0.003}

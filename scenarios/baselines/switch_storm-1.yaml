@@ -10,11 +10,11 @@ description: "switch_storm, whole scenario"
 quick: false
 counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_failures_unrecovered, smoother_errors, decision_errors]  # must stay 0
 figures:
-  - {metric: min_com_margin_m, value: 0.0136404, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: min_cop_margin_m, value: 9.59754e-07, worse: lower, rel: 0.2, abs: 0.003}
-  - {metric: max_tilt_deg, value: 2.57639, worse: higher, rel: 0.2, abs: 1}
-  - {metric: max_swing_foot_height_m, value: 0.00652027, worse: lower, rel: 0.2, abs: 0.01}
+  - {metric: min_com_margin_m, value: 0.0136419, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_cop_margin_m, value: 6.94487e-07, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: max_tilt_deg, value: 2.54082, worse: higher, rel: 0.2, abs: 1}
+  - {metric: max_swing_foot_height_m, value: 0.00654543, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 0.61, worse: both, rel: 0.2, abs: 0.1}
-  - {metric: tracking_rmse_rad, value: 0.0428665, worse: higher, rel: 0.2, abs: 0.005}
+  - {metric: tracking_rmse_rad, value: 0.0428489, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}
-  - {metric: min_command_limit_margin_rad, value: 0.0501651, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: min_command_limit_margin_rad, value: 0.0512945, worse: lower, rel: 0.2, abs: 0.003}
