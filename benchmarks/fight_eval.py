@@ -1,13 +1,17 @@
 """Evaluate the virtual fight over many seeds and strategies (the README's fight table).
 
 ``python -m mimetic_benchmarks.fight_eval [--seeds 20] [--strategies short_circuit,counter,hold]
-[--duration 30] [--model DIR] [--workers N] [--address ADDR] [--json OUT]``: one model
-(trained once on procedural fights with the scenario's training settings, or loaded), then
-``scenarios/virtual_fight.yaml``'s fight for every seed and strategy in the MuJoCo closed
-loop. Per strategy: attacks, right-reply rate, counter rate, reaction latency (median and p90
-over all right replies), hits taken, counters landed, late decisions, and the stability
-figures (falls, self-contacts, joint-limit violations, NaN, the worst CoM margin). ``hold`` is
-the baseline robot that only holds its guard. Every fight is a Ray task (a local Ray with
+[--duration 30] [--scenario FILE [--no-pushes]] [--model DIR] [--workers N] [--address ADDR]
+[--json OUT]``: one model (trained once on procedural fights with the scenario's training
+settings, or loaded), then the fight of ``--scenario`` (default
+``scenarios/virtual_fight.yaml``; ``scenarios/fight_push.yaml``: a fight with trunk
+``pushes:``; ``--no-pushes``: that fight without them, the reference to compare with) for
+every seed and strategy in the MuJoCo closed loop. Per strategy: attacks, right-reply rate,
+counter rate, reaction latency (median and p90 over all right replies), hits taken, counters
+landed, late decisions, the pushes (applied; during an attack or a reply), the stepping
+recovery (triggers, steps, unrecovered) and the stability figures (falls, self-contacts,
+joint-limit violations, NaN, the worst CoM margin). ``hold`` is the baseline robot that only
+holds its guard. Every fight is a Ray task (a local Ray with
 ``--workers`` CPUs, or an existing cluster with ``--address``;
 :func:`mimetic_scenarios.sweep.ray_session`); the model is trained once and shared with the
 workers through Ray's object store. About 3 s of CPU per 30 s fight; the per-fight real-time
@@ -19,45 +23,62 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import ray
 from mimetic_control.config import load_config
+from mimetic_control.loop import Push
+from mimetic_scenarios.build import make_pushes
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.run import fight_model, run_fight
+from mimetic_scenarios.fight.session import push_summary
 from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
 from mimetic_scenarios.sweep import ray_session
 
+from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.strategy import STRATEGIES
 from mimetic.outputs import write_json
 
 __all__ = ["evaluate", "format_table", "main"]
 
+#: per-fight figures kept in the JSON (``strategies.<name>.fights``), with each push's row
+FIGHT_FIELDS = ("fell", "fall_time_s", "self_contacts", "joint_limit_violations", "attacks",
+                "right_reply_rate", "recovery_triggers", "recovery_steps", "unrecovered_pushes",
+                "pushes")
 
-def _fight(fight: FightSpec, seed: int, duration: float,
-           model: InteractionModel) -> dict[str, Any]:
+
+def _fight(fight: FightSpec, seed: int, duration: float, model: InteractionModel,
+           pushes: list[Push]) -> dict[str, Any]:
     """One fight in the closed loop (what a Ray task runs): its metrics."""
-    return run_fight(fight, seed, duration, load_config(), model=model).metrics
+    return run_fight(fight, seed, duration, load_config(), model=model, pushes=pushes).metrics
 
 
 def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
              model: InteractionModel | None = None, workers: int | None = None,
-             address: str | None = None) -> dict[str, Any]:
+             address: str | None = None, scenario: str | Path | None = None,
+             no_pushes: bool = False) -> dict[str, Any]:
     """Fights of every strategy for seeds ``0..seeds-1`` as Ray tasks; aggregate figures per
-    strategy (``workers``: CPUs of a local Ray; ``address``: join a cluster instead)."""
-    spec = load_scenario(SCENARIO_DIR / "virtual_fight.yaml")
+    strategy (``workers``: CPUs of a local Ray; ``address``: join a cluster instead;
+    ``scenario``: a fight scenario YAML, default ``virtual_fight.yaml``, whose ``fight:``
+    block and ``pushes:`` are used, the pushes dropped with ``no_pushes``)."""
+    path = SCENARIO_DIR / "virtual_fight.yaml" if scenario is None else Path(scenario)
+    spec = load_scenario(path)
     fight = spec.fight
-    assert fight is not None
+    if fight is None:
+        raise ConfigError(f"{path} is not a fight scenario (no 'fight:' block)", field="fight")
+    pushes = [] if no_pushes else make_pushes(spec)
     t0 = time.perf_counter()
     model = fight_model(fight) if model is None else model
-    out: dict[str, Any] = {"seeds": seeds, "duration_s": duration, "strategies": {},
+    out: dict[str, Any] = {"scenario": spec.name, "seeds": seeds, "duration_s": duration,
+                           "pushes": len(pushes), "strategies": {},
                            "train_s": round(time.perf_counter() - t0, 1)}
     with ray_session(address, workers):
         shared = ray.put(model)
         task = ray.remote(num_cpus=1)(_fight)
-        refs = {name: [task.remote(replace(fight, strategy=name), s, duration, shared)
+        refs = {name: [task.remote(replace(fight, strategy=name), s, duration, shared, pushes)
                        for s in range(seeds)] for name in strategies}
         fights = {name: ray.get(r) for name, r in refs.items()}
     for name in strategies:
@@ -65,6 +86,7 @@ def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
         per = [a for r in rows for a in r["per_attack"]]
         lat = np.array([a["latency_s"] for a in per if a["right_reply"]])
         n = len(per)
+        pushed = [push_summary(r) for r in rows]
         out["strategies"][name] = {
             "attacks": n,
             "right_reply_rate": sum(a["right_reply"] for a in per) / n if n else None,
@@ -74,6 +96,11 @@ def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
             "hits_taken": sum(r["hits_taken"] for r in rows),
             "counters_landed": sum(r["counters_landed"] for r in rows),
             "decisions_late": sum(r["decisions_late"] for r in rows),
+            "pushes": sum(p["pushes"] for p in pushed),
+            "pushes_during_attack_or_reply": sum(p["during_attack_or_reply"] for p in pushed),
+            "recovery_triggers": sum(p["recovery_triggers"] for p in pushed),
+            "recovery_steps": sum(p["recovery_steps"] for p in pushed),
+            "unrecovered_pushes": sum(p["unrecovered_pushes"] for p in pushed),
             "falls": sum(bool(r["fell"]) for r in rows),
             "fell_seeds": [s for s, r in enumerate(rows) if r["fell"]],
             "self_contacts": sum(r["self_contacts"] for r in rows),
@@ -84,6 +111,8 @@ def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
             "decision_step_us_median": float(np.median(
                 [r["decision_step_us"]["median"] for r in rows])),
             "rtf_median": float(np.median([r["rtf"] for r in rows])),
+            "fights": [{"seed": k, **{f: r.get(f) for f in FIGHT_FIELDS}}
+                       for k, r in enumerate(rows)],
         }
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     return out
@@ -92,8 +121,9 @@ def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
 def format_table(r: dict[str, Any]) -> str:
     """The README table."""
     lines = ["| strategy | attacks | right replies | latency median / p90 | counters | hits "
-             "taken | counters landed | falls | self-contacts | limit violations | NaN | "
-             "min CoM margin |", "|---" * 13 + "|"]
+             "taken | counters landed | pushes (in attacks/replies) | recovery triggers / "
+             "steps | falls | self-contacts | limit violations | NaN | min CoM margin |",
+             "|---" * 14 + "|"]
     for name, s in r["strategies"].items():
         lat = s["reaction_latency_s"]
         lat_s = (f"{lat['median']:.2f} / {lat['p90']:.2f} s" if lat["median"] is not None
@@ -101,7 +131,9 @@ def format_table(r: dict[str, Any]) -> str:
         lines.append(
             f"| {name} | {s['attacks']} | {s['right_reply_rate']:.3f} | {lat_s} | "
             f"{s['counter_rate']:.3f} | {s['hits_taken']} | {s['counters_landed']} | "
-            f"{s['falls']} | {s['self_contacts']} | {s['joint_limit_violations']} | "
+            f"{s['pushes']} ({s['pushes_during_attack_or_reply']}) | "
+            f"{s['recovery_triggers']} / {s['recovery_steps']} | {s['falls']} | "
+            f"{s['self_contacts']} | {s['joint_limit_violations']} | "
             f"{s['nan_count']} | {100 * s['min_com_margin_m']:.2f} cm |")
     return "\n".join(lines)
 
@@ -112,6 +144,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--strategies", default="short_circuit,counter,hold")
     ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--scenario", default=None, help="a fight scenario YAML (default "
+                    "scenarios/virtual_fight.yaml; scenarios/fight_push.yaml: with pushes)")
+    ap.add_argument("--no-pushes", action="store_true",
+                    help="the scenario's fight without its pushes (the reference)")
     ap.add_argument("--model", default=None, help="a saved model folder (mimetic train)")
     ap.add_argument("--workers", type=int, default=None, help="local Ray: CPUs (default all)")
     ap.add_argument("--address", default=None, help="join an existing Ray cluster")
@@ -123,9 +159,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown strategies {unknown}: expected {', '.join(STRATEGIES)}")
     model = InteractionModel.load(a.model) if a.model else None
     r = evaluate(a.seeds, names, duration=a.duration, model=model, workers=a.workers,
-                 address=a.address)
+                 address=a.address, scenario=a.scenario, no_pushes=a.no_pushes)
     print(format_table(r))
-    print(f"({a.seeds} seeds x {a.duration:.0f} s per strategy; wall {r['wall_s']} s)")
+    print(f"({r['scenario']}: {a.seeds} seeds x {a.duration:.0f} s per strategy, "
+          f"{r['pushes']} pushes per fight; wall {r['wall_s']} s)")
     if a.json_out:
         write_json(a.json_out, r)
     return 0

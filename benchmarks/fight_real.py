@@ -43,6 +43,13 @@ from typing import Any
 import numpy as np
 from mimetic_control.config import ControllerConfig, load_config
 from mimetic_robot.body_points import BodyPoints
+from mimetic_scenarios.fight.clips import (
+    CROSS_DATASET,
+    ClipAttacker,
+    annotate_strikes,
+    clip_q,
+    load_clip_strikes,
+)
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.real import (
     REAL_REPLIES,
@@ -62,7 +69,8 @@ from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
 from mimetic.outputs import write_json
 
-__all__ = ["fight_spec", "run_episode", "evaluate", "summarise", "format_tables", "main"]
+__all__ = ["fight_spec", "run_episode", "evaluate", "evaluate_clips", "summarise",
+           "format_tables", "main"]
 
 _STABILITY = ("falls", "self_contacts", "joint_limit_violations", "nan_count",
               "qp_failures_unrecovered")
@@ -210,6 +218,81 @@ def evaluate(data: str | Path, *, cfg: RealFightConfig | None = None,
     return out
 
 
+def _clip_run(model: InteractionModel, clip: str | Path, spec: FightSpec,
+              ctrl: ControllerConfig, *, tail_s: float) -> dict[str, Any]:
+    """The whole clip as ``--source`` plays it, its annotated strikes the score's attacks."""
+    dt = ctrl.rates.decision_period_s
+    q = clip_q(clip, dt)
+    att = ClipAttacker(q, dt, annotate_strikes(q, dt))
+    m = run_fight(spec, 0, att.duration + tail_s, ctrl, model=model, person=att).metrics
+    per = m["per_attack"]
+    return {"clip": Path(clip).stem, "strikes": len(per),
+            "right_replies": sum(bool(a.get("right_reply") and a.get("right_counter"))
+                                 for a in per),
+            "replies": [_reply_name(a.get("reply"), a.get("counter")) for a in per],
+            "latency_s": [a.get("latency_s") for a in per],
+            **{k: m[k] for k in ("fell", "self_contacts", "joint_limit_violations",
+                                 "nan_count", "qp_failures_unrecovered", "min_com_margin_m",
+                                 "hits_taken", "sim_time_s")}}
+
+
+def evaluate_clips(data: str | Path, clips: Sequence[str | Path], *,
+                   cfg: RealFightConfig | None = None, spec: FightSpec | None = None,
+                   train_clips: bool = True, whole: bool = True, cache: bool = True,
+                   progress: Callable[[str, float], None] | None = None) -> dict[str, Any]:
+    """The fight against the strikes of unlabelled clips (Bandai-Namco; annotated by
+    :func:`~mimetic_scenarios.fight.clips.annotate_strikes`), one clip held out at a time:
+    the model trained on every subject of ``data`` (PRECOG) and, with ``train_clips``, the
+    strikes of the *other* clips (never the test clip's); every strike of the held-out clip
+    as an episode (:func:`run_episode`), and with ``whole`` the whole clip in one run, as
+    ``mimetic run --source CLIP`` plays it (``whole_clip``). The report is
+    :func:`evaluate`'s, with the clips as the subjects. ``cfg`` default: the
+    :data:`~mimetic_scenarios.fight.clips.CROSS_DATASET` settings."""
+    cfg = replace(RealFightConfig(), **CROSS_DATASET) if cfg is None else cfg
+    spec = fight_spec() if spec is None else spec
+    tell = progress or (lambda stage, frac: None)
+    t0 = time.perf_counter()
+    dt = cfg.training.dt
+    clips = [Path(c).resolve() if Path(c).exists() else c for c in clips]  # else $MIMETIC_DATA
+    strikes, idles, _ = load_strikes(data, dt=dt, cache=cache)
+    c_strikes, c_idles = load_clip_strikes(clips, dt=dt)
+    ctrl = load_config()
+    body = BodyPoints()
+    rows: list[dict[str, Any]] = []
+    runs: list[dict[str, Any]] = []
+    train_s: dict[str, float] = {}
+    model: InteractionModel | None = None
+    names = [Path(c).stem for c in clips]
+    for i, (clip, name) in enumerate(zip(clips, names, strict=True)):
+        tell(f"{name}: training", i / len(clips))
+        t1 = time.perf_counter()
+        if train_clips or model is None:
+            keep = [s for s in c_strikes if s.subject != name] if train_clips else []
+            rest = [s for s in c_idles if s.subject != name] if train_clips else []
+            model = train_real_model([*strikes, *keep], [*idles, *rest], cfg)
+        train_s[name] = round(time.perf_counter() - t1, 1)
+        assert name not in model.info["subjects"]
+        for seg in (s for s in c_strikes if s.subject == name):
+            ep = strike_episode(seg, lead_s=cfg.lead_s, answer_s=cfg.answer_s, body=body)
+            rows.append(run_episode(model, ep, spec, ctrl))
+        if whole:
+            runs.append(_clip_run(model, clip, spec, ctrl, tail_s=cfg.answer_s))
+    tell("done", 1.0)
+    out = summarise(rows)
+    out.update({
+        "cv": "clip", "data": str(data), "clips": [str(c) for c in clips],
+        "subjects": names, "train_clips": train_clips,
+        "per_subject": {n: summarise([r for r in rows if r["subject"] == n]) for n in names},
+        "per_class": {c: summarise([r for r in rows if r["strike"] == c])
+                      for c in REAL_REPLIES if any(r["strike"] == c for r in rows)},
+        "confusion": _confusion(rows), "whole_clip": runs,
+        "settings": {"real": to_dict(cfg), "fight": to_dict(spec)}, "train_s": train_s,
+        "sim_s": round(sum(r["sim_s"] for r in rows), 1),
+        "wall_s": round(time.perf_counter() - t0, 1), "episodes_rows": rows,
+    })
+    return out
+
+
 def _rate(x: float | None) -> str:
     return "–" if x is None else f"{x:.3f}"
 
@@ -260,3 +343,64 @@ def main(args: argparse.Namespace) -> int:
         write_json(args.json_out, r)
     return 0
 
+
+
+def _cli(argv: Sequence[str] | None = None) -> int:
+    """``python -m mimetic_benchmarks.fight_real --data DIR [--subjects S ...]
+    [--max-per-subject N] [--clips CLIP ...] [--no-train-clips] [--no-whole] [--set KEY=VALUE
+    ...] [--json OUT]``: :func:`evaluate` on some held-out subjects, or with ``--clips``
+    :func:`evaluate_clips`; ``--set`` overrides a :class:`RealFightConfig` field (e.g.
+    ``rest_s=1`` and ``person_min_var=0.03``: :data:`CROSS_DATASET`, the default with
+    ``--clips`` or ``--cross-dataset``); ``--save-model DIR`` only trains and saves."""
+    ap = argparse.ArgumentParser(prog="python -m mimetic_benchmarks.fight_real")
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--subjects", nargs="+")
+    ap.add_argument("--max-per-subject", type=int)
+    ap.add_argument("--clips", nargs="+", help="unlabelled clips (Bandai BVH) held out in turn")
+    ap.add_argument("--no-train-clips", action="store_true",
+                    help="train on --data only (not on the other clips' strikes)")
+    ap.add_argument("--no-whole", action="store_true", help="episodes only, no whole-clip run")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--cross-dataset", action="store_true",
+                    help="the CROSS_DATASET settings (the default with --clips)")
+    ap.add_argument("--save-model", metavar="DIR",
+                    help="only train on every subject of --data (and the --clips' strikes) and "
+                         "save the model (for `model: DIR` in a fight scenario)")
+    ap.add_argument("--json", dest="json_out")
+    a = ap.parse_args(argv)
+    base = RealFightConfig()
+    if a.clips or a.cross_dataset:
+        base = replace(base, **CROSS_DATASET)
+    over: dict[str, Any] = {}
+    for kv in a.set:
+        key, _, val = kv.partition("=")
+        if not hasattr(base, key):
+            raise ConfigError(f"--set {kv!r}: RealFightConfig has no field {key!r}", field="--set")
+        over[key] = type(getattr(base, key))(float(val))
+    cfg = replace(base, **over)
+    if a.save_model:
+        strikes, idles, _ = load_strikes(a.data, dt=cfg.training.dt)
+        extra = load_clip_strikes(a.clips, dt=cfg.training.dt) if a.clips else ([], [])
+        model = train_real_model([*strikes, *extra[0]], [*idles, *extra[1]], cfg,
+                                 progress=progress_bar)
+        print(f"saved {model.save(a.save_model)}", file=sys.stderr)
+        return 0
+    if a.clips:
+        r = evaluate_clips(a.data, a.clips, cfg=cfg, train_clips=not a.no_train_clips,
+                           whole=not a.no_whole, progress=progress_bar)
+        for run in r["whole_clip"]:
+            print(f"whole clip {run['clip']}: {run['right_replies']}/{run['strikes']} right, "
+                  f"replies {run['replies']}, fell {run['fell']}", file=sys.stderr)
+    else:
+        r = evaluate(a.data, cfg=cfg, subjects=a.subjects, max_per_subject=a.max_per_subject,
+                     progress=progress_bar)
+    print(format_tables(r))
+    print(f"({r['episodes']} strikes, {r['sim_s']:.0f} s simulated; wall {r['wall_s']:.0f} s)",
+          file=sys.stderr)
+    if a.json_out:
+        write_json(a.json_out, r)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_cli())

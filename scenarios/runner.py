@@ -38,7 +38,7 @@ def run_scenario(spec: ScenarioSpec, seed: int, *, duration: float | None = None
     cfg = controller_config(spec, scenario_path) if cfg is None else cfg
     if spec.reference.kind == "fight" and spec.fight is not None:
         res = run_fight(spec.fight, seed, spec.duration_s if duration is None else duration,
-                        cfg, frame_callback=frame_callback).result
+                        cfg, frame_callback=frame_callback, pushes=make_pushes(spec)).result
         res.metrics.update(scenario=spec.name, seed=int(seed),
                            min_command_limit_margin_rad=command_limit_margin(res))
         return res

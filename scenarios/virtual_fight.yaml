@@ -5,6 +5,7 @@
 # punches back, guards a kick with a leg and kicks back. Nothing is replayed from the motion
 # library. `mimetic run scenarios/virtual_fight.yaml --seed N [--video fight.mp4]`; another
 # person: `--source FILE` (a motion-capture clip, absolute or under $MIMETIC_DATA).
+# Trunk pushes during the fight: a `pushes:` list as in every scenario (scenarios/fight_push.yaml).
 name: virtual_fight
 description: procedural person attacks; short-circuit replies from the symbol spaces
 duration_s: 30.0

@@ -10,8 +10,16 @@ whole-body controller. Baselines (measured when written, model of :data:`TRAIN`,
 
 from __future__ import annotations
 
+import fcntl
+import os
+import socket
+import struct
+import subprocess
+import sys
+import termios
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,10 +35,14 @@ from mimetic_scenarios.fight.run import annotate, procedural_person, run_fight
 from mimetic_scenarios.fight.scoring import score_fight
 from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_model
 
+from mimetic.cli import main
 from mimetic.errors import ConfigError, ModelFileError
 from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.playback import PlayedPattern
 from mimetic.interaction.strategy import Counter, Hold, ShortCircuit, make_strategy
+from mimetic.progress import QUIET_ENV
+from mimetic.stream.auth import KEY_ENV, KEY_FILE_ENV
+from mimetic.stream.source import DEFAULT_CONNECT_S
 
 TRAIN = FightTrainingConfig()
 DT = 0.03
@@ -296,3 +308,71 @@ def test_bench_decision_step_runs() -> None:
     r = bench_decision(np.random.default_rng(0), True, ShortCircuit())
     assert r["proto_symbols"] == 16 and r["meta_symbols"] == 8
     assert 0 < r["decision_step_us"]["median"] < r["hmmlearn_step_us"]["median"]
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def test_fight_udp_source_honours_connect_s(model: InteractionModel, tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str],
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """``mimetic run FIGHT --source udp:PORT --connect-s 0.5`` with no sender: exit 2 naming
+    0.5 s, well before the default 10 s (it once always waited 10 s)."""
+    monkeypatch.delenv(KEY_ENV, raising=False)
+    monkeypatch.delenv(KEY_FILE_ENV, raising=False)
+    model.save(tmp_path / "model")  # a saved model: no training inside the timed command
+    yaml = tmp_path / "fight.yaml"
+    yaml.write_text(f"name: live_fight\nduration_s: 5.0\nreference:\n  kind: fight\n"
+                    f"fight:\n  model: {tmp_path / 'model'}\n")
+    port = _free_port()
+    t0 = time.monotonic()
+    code = main(["run", str(yaml), "--out", str(tmp_path / "run"), "--source", f"udp:{port}",
+                 "--connect-s", "0.5"])
+    elapsed = time.monotonic() - t0
+    err = capsys.readouterr().err
+    assert code == 2
+    assert f"no MMSK stream on udp://127.0.0.1:{port} within 0.5 s" in err, err
+    assert elapsed < DEFAULT_CONNECT_S, elapsed
+    assert main(["run", str(yaml), "--out", str(tmp_path / "run2"), "--source", "udp:1",
+                 "--connect-s", "0.01"]) == 2  # the option's range (0.1 s up) is checked
+    assert "connect" in capsys.readouterr().err
+
+
+def _stderr_of_bars(env: dict[str, str], *, tty: bool) -> str:
+    """Standard error of a child drawing two stages of ``progress_bar`` (on a 100-column
+    pseudo-terminal, or a pipe)."""
+    code = ("from mimetic_scenarios.fight.session import progress_bar as bar\n"
+            "for f in (0.0, 0.5, 1.0):\n    bar('training robot space', f)\n"
+            "bar('fight (4 s)', 0.25)\nbar('fight (4 s)', 1.0)\n")
+    env = {**os.environ, **env}
+    if not tty:
+        return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, check=True).stderr
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    child = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=slave)
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        out += chunk
+    os.close(master)
+    assert child.wait() == 0
+    return out.decode("utf-8", "replace")
+
+
+def test_progress_bar_is_mimetic_progress() -> None:
+    """The fight's stage bars: drawn on a terminal (one per stage), silent with -q /
+    MIMETIC_QUIET and in a pipe."""
+    drawn = _stderr_of_bars({QUIET_ENV: ""}, tty=True)
+    assert "training robot space" in drawn and "fight (4 s)" in drawn
+    assert _stderr_of_bars({QUIET_ENV: "1"}, tty=True) == ""
+    assert _stderr_of_bars({QUIET_ENV: ""}, tty=False) == ""

@@ -26,7 +26,7 @@ from mimetic_scenarios.fight.procedural import (
     person_pattern,
 )
 
-__all__ = ["FightPerson", "ReactivePerson"]
+__all__ = ["FightPerson", "ReactivePerson", "PersonObserver"]
 
 
 class FightPerson(Protocol):
@@ -54,6 +54,82 @@ class FightPerson(Protocol):
         ...
 
 _BLEND = 4  # frames from the idle pose into an attack's first frame
+
+
+class PersonObserver:
+    """The person's observation, frame by frame: one definition for the training, the fight,
+    a recorded clip and the live stream (the same code runs offline over a sequence,
+    :meth:`run`, and online, :meth:`step`).
+
+    The observation of a joint frame ``q (20,)`` [rad] is ``q - rest`` (``rest_s`` > 0; else
+    ``q``), then, with ``velocity_s`` > 0, the backward-difference velocities [rad/s] times
+    ``velocity_s`` [s] (0 on the first frame). ``rest`` is the person's own rest (guard)
+    posture, estimated online from their *still* frames (joint speed, the norm of the 20
+    velocities, below ``still_speed`` [rad/s]): the first frame, then the plain mean of the
+    still frames of the first ``rest_s`` [s], then a running mean with time constant
+    ``rest_tau_s`` [s] (0: frozen). People stand differently (a boxer's crouch bends hips and
+    knees 0.5-0.8 rad more than a Kinect subject's upright stance): relative to their own
+    rest, the same strike looks the same.
+
+    Args:
+        dt: frame period [s]. velocity_s, rest_s, still_speed, rest_tau_s: see above.
+    """
+
+    def __init__(self, dt: float, *, velocity_s: float = 0.0, rest_s: float = 0.0,
+                 still_speed: float = 6.0, rest_tau_s: float = 10.0) -> None:
+        self.dt = float(dt)
+        self.velocity_s = float(velocity_s)
+        self.rest_s = float(rest_s)
+        self.still_speed = float(still_speed)
+        self.rest_tau_s = float(rest_tau_s)
+        self.reset()
+
+    @classmethod
+    def from_info(cls, info: Mapping[str, object], dt: float, *,
+                  velocity_s: float | None = None) -> PersonObserver:
+        """The observer of a trained model (``info["person_velocity_s"]`` and
+        ``info["person_rest"]``, :meth:`settings`; a model without them: joint angles and
+        velocities only, as it was trained); ``velocity_s`` overrides the model's."""
+        rest = info.get("person_rest") or {}
+        v = info.get("person_velocity_s", 0.0) if velocity_s is None else velocity_s
+        return cls(dt, velocity_s=float(v),  # type: ignore[arg-type]
+                   **{k: float(x) for k, x in dict(rest).items()})  # type: ignore[call-overload]
+
+    def settings(self) -> dict[str, float]:
+        """The rest estimate's settings (saved in a model's ``info["person_rest"]``)."""
+        return {"rest_s": self.rest_s, "still_speed": self.still_speed,
+                "rest_tau_s": self.rest_tau_s}
+
+    def reset(self) -> None:
+        """Forget the person (a new stream)."""
+        self.rest: np.ndarray | None = None
+        self._last: np.ndarray | None = None
+        self._still = 0
+
+    def step(self, q: np.ndarray) -> np.ndarray:
+        """The observation of the next frame ``q (D,)`` [rad]."""
+        q = np.asarray(q, dtype=np.float64)
+        v = np.zeros_like(q) if self._last is None else (q - self._last) / self.dt
+        self._last = q
+        x = q
+        if self.rest_s > 0.0:
+            if self.rest is None:
+                self.rest, self._still = q.copy(), 1
+            elif float(np.linalg.norm(v)) < self.still_speed:
+                self._still += 1
+                if self._still * self.dt <= self.rest_s:
+                    self.rest += (q - self.rest) / self._still
+                elif self.rest_tau_s > 0.0:
+                    self.rest += (q - self.rest) * min(1.0, self.dt / self.rest_tau_s)
+            x = q - self.rest
+        return np.concatenate([x, self.velocity_s * v]) if self.velocity_s > 0.0 else x
+
+    def run(self, q: np.ndarray) -> np.ndarray:
+        """The observations ``(T, D')`` of a whole sequence ``q (T, D)`` seen from its first
+        frame (a fresh observer: :meth:`reset` first)."""
+        self.reset()
+        q = np.asarray(q, dtype=np.float64)
+        return np.stack([self.step(x) for x in q]) if len(q) else q
 
 
 class ReactivePerson:

@@ -107,7 +107,8 @@ def _events(attacks: Sequence[Mapping[str, Any]], history: Sequence[PlayedPatter
 def plot_fight_timeline(run_log: Mapping[str, np.ndarray], attacks: Sequence[Mapping[str, Any]],
                         model: InteractionModel, history: Sequence[PlayedPattern],
                         path: str | Path, *, hits: HitTest | None = None,
-                        t_end: float | None = None, title: str = "") -> Path:
+                        t_end: float | None = None, title: str = "",
+                        pushes: Sequence[Mapping[str, Any]] = ()) -> Path:
     """Write the fight's timeline PNG (see module doc).
 
     Args:
@@ -122,6 +123,8 @@ def plot_fight_timeline(run_log: Mapping[str, np.ndarray], attacks: Sequence[Map
         hits: the run's hit test, for the contact times (else onsets are marked).
         t_end: end of the run [s] (default: the last decision or pattern start).
         title: figure title.
+        pushes: ``metrics["pushes"]`` rows (:func:`~.scoring.push_rows`): a row of push
+            marks under the hits (filled: a recovery step followed) and dotted lines.
 
     Returns:
         the path written.
@@ -194,8 +197,17 @@ def plot_fight_timeline(run_log: Mapping[str, np.ndarray], attacks: Sequence[Map
         pts = ev[key]
         ax4.scatter([p[0] for p in pts], [row] * len(pts), marker=mk, s=70, color=c,
                     label=f"{lab}: {len(pts)}", zorder=3)
-    ax4.set_yticks(range(3), [s[2] for s in style.values()], fontsize=8)
-    ax4.set_ylim(-0.6, 2.6)
+    labels = [s[2] for s in style.values()]
+    applied = [r for r in pushes if r.get("applied")]
+    if applied:
+        for stepped in (False, True):
+            pts = [float(r["time_s"]) for r in applied if bool(r["recovery_steps"]) == stepped]
+            ax4.scatter(pts, [3] * len(pts), marker="P", s=70, color="tab:purple",
+                        facecolor="tab:purple" if stepped else "none", zorder=3,
+                        label=f"push{', stepped' if stepped else ''}: {len(pts)}")
+        labels.append("push")
+    ax4.set_yticks(range(len(labels)), labels, fontsize=8)
+    ax4.set_ylim(-0.6, len(labels) - 0.4)
     if ax4.get_legend_handles_labels()[0]:
         ax4.legend(**_OUTSIDE)
     ax4.grid(alpha=0.3)
@@ -203,6 +215,8 @@ def plot_fight_timeline(run_log: Mapping[str, np.ndarray], attacks: Sequence[Map
     for ax in axes:
         for r in attacks:
             ax.axvline(float(r["onset_s"]), color="tab:red", ls="--", lw=0.7, alpha=0.6)
+        for r in applied:
+            ax.axvline(float(r["time_s"]), color="tab:purple", ls=":", lw=0.9, alpha=0.7)
     ax1.set_xlim(0.0, end)
     n = len(attacks)
     right = sum(bool(r.get("right_reply")) for r in attacks)

@@ -12,8 +12,7 @@ resampled to the decision period.
   a leg guard and a counter-kick take about 7 s with the settling). Episodes are short and
   independent: one strike, one reply, one closed-loop run each.
 - **The attacker** (:class:`RecordedAttacker`) replays an episode at real time as the
-  person's ghost (a :class:`~.person.FightPerson`: the strike is the ground truth of the
-  score; its support comes from the recording's own FK foot heights).
+  person's ghost (the strike is the score's ground truth; support from its FK foot heights).
 - **The demonstrated replies** (:data:`REAL_REPLIES`) are the paper's: a duck then a
   counter-punch with the other hand for punches, back fists and elbow strikes (PRECOG's back
   fists and elbow strikes are mostly right-handed), a leg guard then a counter-kick with the
@@ -21,11 +20,10 @@ resampled to the decision period.
 - **Training** (:func:`train_real_model`, on the training subjects only): the robot's space as
   in the procedural fights (its own motion library); the person's space, one proto-symbol per
   strike class plus ``none`` (the recordings' label-0 stretches between strikes and the
-  standing poses that open and close the episodes), on the retargeted strikes; the meta space
-  from one demonstrated interaction per training strike -- the strike episode as the person's
-  part, the demonstrated reply after a reaction delay (uniform ``reaction_s``) as the robot's
-  -- cut as in :func:`~.training.fight_segments` (one meta class per strike class, and
-  ``idle``).
+  standing poses that open and close the episodes), on the retargeted strikes as the fight
+  observes them (:class:`~.person.PersonObserver`: relative to the person's rest posture); the
+  meta space from one demonstrated interaction per training strike (the episode, then the
+  demonstrated reply after a uniform ``reaction_s`` delay; :func:`~.training.fight_segments`).
 
 Randomness: ``default_rng([seed, 5])`` for the demonstrated replies (``seed`` of the training
 block); the robot's space and the meta generation use the procedural training's streams.
@@ -45,6 +43,7 @@ from mimetic_robot.datasets import find_precog_csvs, segments_dataset
 from mimetic_robot.model import STAND_POSE
 from mimetic_robot.retarget_cache import RetargetCache, retarget_motions
 from mimetic_robot.support_schedule import support_from_motion
+from mimetic_scenarios.fight.person import PersonObserver
 from mimetic_scenarios.fight.procedural import Attack, Fight, robot_demo
 from mimetic_scenarios.fight.training import (
     IDLE_CLASS,
@@ -122,6 +121,10 @@ class RealFightConfig(Config):
             subjects: the first poses of their 60 strikes, held still for 6 frames, were
             recognised as a strike 51 times with the angles alone, twice with velocities
             times 0.1 s).
+        rest_s, still_speed, rest_tau_s: > 0: relative to the person's own rest posture
+            (:class:`~.person.PersonObserver`); 0: absolute angles. person_min_var: variance
+            floor of the person's HMMs [rad^2]. People of another dataset need both
+            (:data:`~.clips.CROSS_DATASET`), but on PRECOG they slow the replies.
         meta_lock_s: the fight's ``meta_lock_s`` with this model (saved in its ``info``): an
             interaction that has played this long [s] keeps its course. Left and right kicks
             are answered by the same leg guard, and while the robot guards and the person
@@ -138,6 +141,15 @@ class RealFightConfig(Config):
     hold_s: float = field(0.5, lo=0.0, hi=5.0, unit="s")
     velocity_s: float = field(0.1, lo=0.0, hi=2.0, unit="s")
     meta_lock_s: float = field(0.5, lo=0.0, hi=30.0, unit="s")
+    rest_s: float = field(0.0, lo=0.0, hi=30.0, unit="s")
+    still_speed: float = field(6.0, gt=0.0, hi=100.0, unit="rad/s")
+    rest_tau_s: float = field(10.0, lo=0.0, hi=3600.0, unit="s")
+    person_min_var: float = field(1e-4, gt=0.0, hi=1.0, unit="rad^2")
+
+    def observer(self) -> PersonObserver:
+        """The person's observer of this model (:class:`~.person.PersonObserver`)."""
+        return PersonObserver(self.training.dt, velocity_s=self.velocity_s, rest_s=self.rest_s,
+                              still_speed=self.still_speed, rest_tau_s=self.rest_tau_s)
 
     def validate(self) -> tuple[str, str] | None:
         lo, hi = self.reaction_s
@@ -168,15 +180,14 @@ def resample(q: np.ndarray, dt_src: float, dt: float) -> np.ndarray:
     return np.stack([np.interp(t_new, t_src, q[:, j]) for j in range(q.shape[1])], axis=1)
 
 
-def person_observation(q: np.ndarray, dt: float, velocity_s: float) -> np.ndarray:
-    """The person's observation ``(T, 40)``: joint angles ``q (T, 20)`` [rad] and their
-    backward-difference velocities [rad/s] times ``velocity_s`` [s] (the first frame's
-    velocity is 0). The fight computes the same online
-    (:class:`~.reference.FightReference`, ``person_velocity_s``)."""
-    q = np.asarray(q, dtype=np.float64)
-    v = np.zeros_like(q)
-    v[1:] = np.diff(q, axis=0) / dt
-    return np.hstack([q, velocity_s * v])
+def person_observation(q: np.ndarray, dt: float, velocity_s: float, *, rest_s: float = 0.0,
+                       still_speed: float = 6.0, rest_tau_s: float = 10.0) -> np.ndarray:
+    """The person's observation ``(T, 40)`` of ``q (T, 20)`` [rad] seen from its first frame:
+    the joint angles (relative to the rest posture if ``rest_s`` > 0) and their velocities
+    [rad/s] times ``velocity_s`` [s] (:class:`~.person.PersonObserver`; the fight computes
+    the same online, :class:`~.reference.FightReference`)."""
+    return PersonObserver(dt, velocity_s=velocity_s, rest_s=rest_s, still_speed=still_speed,
+                          rest_tau_s=rest_tau_s).run(q)
 
 
 def load_strikes(path: str | Path, *, dt: float = 0.03, cache: bool = True
@@ -325,22 +336,26 @@ def demonstrated_fight(episode: StrikeEpisode, rng: np.random.Generator,
                  episode.support[:n])
 
 
-def _person_demos(strikes: Sequence[StrikeSegment], idles: Sequence[StrikeSegment],
-                  hold: int) -> dict[str, list[np.ndarray]]:
+def _person_demos(episodes: Sequence[StrikeEpisode], idles: Sequence[StrikeSegment],
+                  hold: int, observe: Callable[[np.ndarray], np.ndarray]
+                  ) -> dict[str, list[np.ndarray]]:
+    """The person's demonstrations: every strike as observed in its episode (seen from the
+    episode's start, as the fight sees it), the idle stretches, and (``hold`` frames) the
+    strikes' first and last poses held still."""
     demos: dict[str, list[np.ndarray]] = {}
-    for s in strikes:
-        demos.setdefault(s.name, []).append(s.q)
-    none = [s.q for s in idles]
+    for e in episodes:
+        demos.setdefault(e.segment.name, []).append(observe(e.q)[e.onset:e.end])
+    none = [observe(s.q) for s in idles]
     if hold:
-        none += [np.repeat(s.q[[i]], hold, axis=0) for s in strikes for i in (0, -1)]
+        none += [observe(np.repeat(e.segment.q[[i]], hold, axis=0))
+                 for e in episodes for i in (0, -1)]
     demos[IDLE_LABEL] = none
     return dict(sorted(demos.items()))
 
 
 @functools.lru_cache(maxsize=2)
 def _robot_space(tc: FightTrainingConfig) -> ProtoSymbolSpace:
-    """The robot's space (deterministic for its settings: trained once per process)."""
-    return fit_space(robot_demonstrations(tc), tc)[0]
+    return fit_space(robot_demonstrations(tc), tc)[0]  # deterministic: once per process
 
 
 def train_real_model(strikes: Sequence[StrikeSegment], idles: Sequence[StrikeSegment],
@@ -364,22 +379,19 @@ def train_real_model(strikes: Sequence[StrikeSegment], idles: Sequence[StrikeSeg
     states = cfg.person_states or int(min(20, max(2, int(np.median(
         [s.q.shape[0] for s in strikes])) // 3)))
     hold = int(round(cfg.hold_s / tc.dt))
-
-    def obs(q: np.ndarray) -> np.ndarray:
-        return person_observation(q, tc.dt, cfg.velocity_s) if cfg.velocity_s > 0 else q
-
-    demos = {k: [obs(x) for x in v] for k, v in _person_demos(strikes, idles, hold).items()}
-    person_space, person_comp = fit_space(demos, tc, n_states=states)
+    obs = cfg.observer().run
+    body = BodyPoints()
+    episodes = [strike_episode(s, lead_s=cfg.lead_s, answer_s=cfg.answer_s, body=body)
+                for s in strikes]
+    person_space, person_comp = fit_space(_person_demos(episodes, idles, hold, obs), tc,
+                                          n_states=states, min_var=cfg.person_min_var)
     tell("demonstrated interactions", 0.5)
     rng = np.random.default_rng([tc.seed, 5])
     pool = robot_demo_pool(rng, tc.dt)
-    body = BodyPoints()
     segments: dict[str, list[np.ndarray]] = {}
     own: list[str] = []
-    for s in strikes:
-        ep = strike_episode(s, lead_s=cfg.lead_s, answer_s=cfg.answer_s, body=body)
-        fight = demonstrated_fight(ep, rng, pool, reaction_s=cfg.reaction_s,
-                                   observe=obs)
+    for ep in episodes:
+        fight = demonstrated_fight(ep, rng, pool, reaction_s=cfg.reaction_s, observe=obs)
         own.extend(fight.robot_labels)
         for name, segs in fight_segments(fight, robot_space, person_space, tc,
                                          idle_person=(IDLE_LABEL,)).items():
@@ -397,6 +409,7 @@ def train_real_model(strikes: Sequence[StrikeSegment], idles: Sequence[StrikeSeg
     model.info.update({
         "config": to_dict(tc), "real": to_dict(cfg), "person_states": states,
         "replies": dict(REAL_REPLIES), "person_velocity_s": cfg.velocity_s,
+        "person_rest": cfg.observer().settings(),
         "meta_lock_s": cfg.meta_lock_s,
         "n_strikes": len(strikes), "n_idles": len(idles),
         "subjects": sorted({s.subject for s in strikes}),

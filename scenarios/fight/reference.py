@@ -35,6 +35,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from mimetic_scenarios.fight.person import PersonObserver
 
 from mimetic.errors import ConfigError
 from mimetic.interaction.decision import Decision, InteractionDecider
@@ -147,7 +148,11 @@ class FightReference:
         self.player.update(model.robot_space.coords[rest], 0.0)
         self.window: deque[np.ndarray] = deque(maxlen=self.decider.span_frames)
         self.person_velocity_s = float(person_velocity_s)
-        self._last_q: np.ndarray | None = None
+        self.observer = PersonObserver.from_info(model.info, self.period,
+                                                 velocity_s=self.person_velocity_s)
+        #: ``f() -> bool``: the person's input has ended (a live stream that stopped)
+        self.person_ended: Callable[[], bool] | None = None
+        self._rest, self._t = rest, 0.0
         self.log = FightLog()
         self.decisions_late = 0
         self.pattern = "guard"
@@ -175,15 +180,24 @@ class FightReference:
                      self.player.current.symbol, step_s)  # type: ignore[union-attr]
 
     def _observe(self, q: np.ndarray) -> np.ndarray:
-        """The person's observation of frame ``q`` (see ``person_velocity_s``)."""
-        if self.person_velocity_s <= 0.0:
-            return q
-        v = np.zeros_like(q) if self._last_q is None else (q - self._last_q) / self.period
-        self._last_q = q
-        return np.concatenate([q, self.person_velocity_s * v])
+        """The person's observation of frame ``q`` (see ``person_velocity_s``; relative to
+        the person's rest posture if the model says so: :class:`~.person.PersonObserver`)."""
+        return self.observer.step(q)
+
+    @property
+    def finished(self) -> bool:
+        """The person's input has ended (:attr:`person_ended`) and the robot's reply has
+        played out (back at rest, or its pattern and settling over): the closed loop ends
+        the run here (:func:`~mimetic_control.loop.run_closed_loop`)."""
+        if self.person_ended is None or not self.person_ended():
+            return False
+        cur = self.player.current
+        return (cur is None or cur.symbol == self._rest
+                or self._t >= cur.end + self.player.settle_s)
 
     def reference(self, t: float) -> tuple[np.ndarray, str]:
         """Joint reference ``(q_ref (20,) [rad], support label)`` at time ``t`` [s]."""
+        self._t = t
         frame = self.person(t)
         if frame is not None:
             q, label = frame

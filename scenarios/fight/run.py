@@ -7,14 +7,17 @@ whole-body controller and MuJoCo (:func:`mimetic_control.loop.run_closed_loop`),
 hit test (:mod:`.hits`, fed every control tick from the simulated robot and the person's
 kinematics) and the score (:mod:`.scoring`). Its metrics are every stability key of a
 scenario run plus the fight's (``attacks``, ``right_reply_rate``, ``reaction_latency_s``,
-``hits_taken``, ``counters_landed``, ``decisions_late``, ``per_attack``...).
+``hits_taken``, ``counters_landed``, ``decisions_late``, ``per_attack``...) and, with trunk
+``pushes`` (those of the scenario YAML, :func:`mimetic_scenarios.build.make_pushes`), one row
+per push (``pushes``: what the person and the robot were doing when it landed, the CoM
+velocity it gave, the recovery steps it caused; :func:`~.scoring.push_rows`).
 """
 
 from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +25,7 @@ from typing import Any
 import mujoco
 import numpy as np
 from mimetic_control.config import ControllerConfig
-from mimetic_control.loop import RunResult, run_closed_loop
+from mimetic_control.loop import Push, RunResult, run_closed_loop
 from mimetic_robot.body_points import PARTS, BodyPoints
 from mimetic_robot.support_schedule import support_from_motion
 from mimetic_scenarios.fight.config import FightSpec
@@ -31,7 +34,7 @@ from mimetic_scenarios.fight.person import FightPerson, ReactivePerson
 from mimetic_scenarios.fight.procedural import REPLIES, sample_style
 from mimetic_scenarios.fight.real import RealFightConfig, load_strikes, train_real_model
 from mimetic_scenarios.fight.reference import FightReference
-from mimetic_scenarios.fight.scoring import attacks_from_labels, score_fight
+from mimetic_scenarios.fight.scoring import attacks_from_labels, push_rows, score_fight
 from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_model
 from mimetic_scenarios.imitation.feeds import FileFeed, PersonFeed, StreamFeed, load_person_motion
 
@@ -148,6 +151,8 @@ def run_fight(
     on_start: Callable[[FightReference, list[np.ndarray]], None] | None = None,
     progress: Callable[[float], None] | None = None,
     person: FightPerson | None = None,
+    pushes: Sequence[Push] = (),
+    connect_s: float | None = None,
 ) -> FightRun:
     """One fight of ``duration`` [s] (see module doc).
 
@@ -164,6 +169,10 @@ def run_fight(
             when a ``source`` is given.
         on_start: called once before the loop with the decision loop and the list that
             receives the person's body points at every frame (a video recorder reads both).
+        pushes: trunk pushes during the fight (times from the fight's start [s]); a push at
+            or after the run's end is listed as not applied.
+        connect_s: a ``udp:`` source must send within this long [s] (default
+            :data:`~mimetic.stream.source.DEFAULT_CONNECT_S`).
     """
     model = fight_model(spec) if model is None else model
     strategy = make_strategy(spec.strategy) if strategy is None else strategy
@@ -172,7 +181,8 @@ def run_fight(
     fight: FightPerson | None = None
     feed: PersonFeed | None = None
     if src:
-        feed, length = _feed_person(src, dt)
+        feed, length = _feed_person(src, dt, DEFAULT_CONNECT_S if connect_s is None
+                                    else connect_s)
         duration = duration if length is None else min(duration, length)
 
         def person_at(t: float) -> tuple[np.ndarray, str, str] | None:
@@ -202,6 +212,8 @@ def run_fight(
                          person_velocity_s=float(model.info.get("person_velocity_s", 0.0)),
                          meta_lock_s=(spec.meta_lock_s
                                       or float(model.info.get("meta_lock_s", 0.0)) or None))
+    if isinstance(feed, StreamFeed):  # a stream that has ended ends the run (once replied)
+        ref.person_ended = lambda: feed.ended  # type: ignore[union-attr]
     if fight is not None:
         rest = model.robot_space.index("guard")
         fight.robot_busy = lambda: (ref.player.current is not None
@@ -211,12 +223,22 @@ def run_fight(
     ids: list[np.ndarray] = []
     next_frame = [0.0]
     next_tell = [1.0]
+    pushed = sorted(pushes, key=lambda p: p.time)
+    landed: list[dict[str, str | None]] = []  # what was under way when each push began
+
+    def robot_pattern(t: float) -> str:
+        cur = ref.player.current
+        return "guard" if cur is None or t >= cur.end else model.robot_space.names[cur.symbol]
 
     def tick(m: Any, d: Any) -> None:
         if not ids:
             ids.append(np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, p)
                                  for p in PARTS]))
         t = float(d.time)
+        while len(landed) < len(pushed) and t + 1e-9 >= pushed[len(landed)].time:
+            attack = None if fight is None else fight.attack_at(t)
+            landed.append({"attack": None if attack is None else attack[1],
+                           "robot": robot_pattern(t)})
         if progress is not None and t >= next_tell[0]:
             next_tell[0] += 1.0
             progress(min(t / duration, 1.0))
@@ -239,7 +261,7 @@ def run_fight(
         on_start(ref, person_points)
     t0 = time.perf_counter()
     try:
-        res = run_closed_loop(cfg, ref, duration, frame_callback=tick,
+        res = run_closed_loop(cfg, ref, duration, pushes=pushed, frame_callback=tick,
                               frame_rate=cfg.rates.wbc_hz)
     finally:
         ref.close()
@@ -268,6 +290,9 @@ def run_fight(
         "strategy": strategy.name,
         "fight_wall_s": round(time.perf_counter() - t0, 2),
     })
+    if pushed:
+        res.metrics["pushes"] = push_rows(pushed, landed, res.recorder,
+                                          res.controller.recovery.log, t_end)
     if isinstance(feed, StreamFeed):  # the live person: timeouts, end, receiver counters
         res.metrics["stream"] = feed.stats()
     return FightRun(res, ref, fight, hits, person_points)

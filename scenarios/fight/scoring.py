@@ -8,6 +8,9 @@
   (:data:`~mimetic_scenarios.fight.procedural.REPLIES`: duck for a punch, leg guard for a
   kick). The next such pattern is the counter; ``counter_rate`` counts demonstrated counters.
 - **Hits taken / counters landed**: from the virtual hit test (:mod:`.hits`).
+- **Pushes** (:func:`push_rows`): every trunk push of the run, with the person's attack and
+  the robot's pattern under way when it began, the measured CoM velocity change along it and
+  the recovery steps that followed.
 
 Attack onsets are the procedural person's ground truth (an attack that starts in the run's
 last second is not scored: there is no time to answer it). For a recorded or live person the
@@ -19,14 +22,22 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from mimetic_control.loop import NAMED_DIRECTIONS, Push
+from mimetic_control.metrics import MetricsRecorder
 from mimetic_scenarios.fight.hits import HitTest
 from mimetic_scenarios.fight.procedural import ATTACKS, REPLIES
 
 from mimetic.interaction.playback import PlayedPattern
 
-__all__ = ["AttackScore", "score_fight", "attacks_from_labels"]
+__all__ = ["AttackScore", "score_fight", "attacks_from_labels", "push_rows"]
+
+#: the CoM velocity is measured over this long before and after a push [s]
+VELOCITY_WINDOW_S = 0.05
+#: recovery steps this long after a push start (or until the next push) are its own [s]
+RESPONSE_S = 1.5
 
 
 @dataclass(frozen=True)
@@ -123,3 +134,65 @@ def score_fight(attacks: Sequence[tuple[str, float]], history: Sequence[PlayedPa
         "per_attack": [asdict(r) for r in rows],
     }
     return agg, rows
+
+
+def _direction(v: Sequence[float]) -> str | list[float]:
+    """A push direction's name (:data:`~mimetic_control.loop.NAMED_DIRECTIONS`) or its unit
+    vector."""
+    u = np.asarray(v, dtype=float) / np.linalg.norm(v)
+    for name, d in NAMED_DIRECTIONS.items():
+        if np.allclose(u, d, atol=1e-9):
+            return name
+    return [round(float(x), 4) for x in u]
+
+
+def _com_dv(p: Push, rec: MetricsRecorder) -> float | None:
+    """Measured CoM velocity change [m/s] along the push (horizontal): the mean velocity over
+    :data:`VELOCITY_WINDOW_S` after the push minus that before it; None if the run ended
+    before."""
+    t = rec.t[:rec.n]
+    nw = max(int(round(VELOCITY_WINDOW_S / rec.dt)), 1)
+    i0 = int(np.searchsorted(t, p.time - 1e-9))
+    i1 = int(np.searchsorted(t, p.time + p.duration - 1e-9))
+    if i0 - nw < 0 or i1 + nw >= rec.n:
+        return None
+    com = rec.com_xy
+    u = np.asarray(p.direction[:2], dtype=float)
+    u = u / np.linalg.norm(u) if np.linalg.norm(u) > 0 else u
+    dv = (com[i1 + nw] - com[i1] - (com[i0] - com[i0 - nw])) / (nw * rec.dt)
+    return float(dv @ u)
+
+
+def push_rows(pushes: Sequence[Push], landed: Sequence[Mapping[str, str | None]],
+              rec: MetricsRecorder, steps: Sequence[tuple[float, Any]], t_end: float
+              ) -> list[dict[str, Any]]:
+    """One ``metrics.json`` row per push (in time order).
+
+    Args:
+        pushes: the run's pushes, sorted by time. landed: for each push that began, the
+            person's attack (``attack``, None between attacks) and the robot's pattern
+            (``robot``) under way at its first tick. rec: the run's traces.
+        steps: ``(time [s], step)`` of every recovery step taken
+            (:attr:`mimetic_control.stepping.StepRecovery.log`). t_end: end of the run [s].
+
+    Row keys: ``time_s``, ``direction`` (name or unit vector), ``impulse_Ns``,
+    ``duration_s``, ``applied`` (began before the run's end), ``attack``, ``robot``,
+    ``com_dv_mps`` (the measured CoM velocity change along the push), ``recovery_steps``
+    (steps started within :data:`RESPONSE_S` after it, before the next push) and
+    ``first_step_s`` (the first one's delay after the push start, or None).
+    """
+    rows = []
+    for i, p in enumerate(pushes):
+        nxt = pushes[i + 1].time if i + 1 < len(pushes) else np.inf
+        mine = [ts for ts, _ in steps if p.time - 1e-9 <= ts < min(nxt, p.time + RESPONSE_S)]
+        ctx = landed[i] if i < len(landed) else {}
+        rows.append({
+            "time_s": round(float(p.time), 4), "direction": _direction(p.direction),
+            "impulse_Ns": float(p.impulse), "duration_s": float(p.duration),
+            "applied": bool(p.time < t_end and i < len(landed)),
+            "attack": ctx.get("attack"), "robot": ctx.get("robot"),
+            "com_dv_mps": _com_dv(p, rec),
+            "recovery_steps": len(mine),
+            "first_step_s": round(mine[0] - p.time, 3) if mine else None,
+        })
+    return rows

@@ -8,7 +8,9 @@
   (stability), ``fight_timeline.png`` (attacks, recognised symbols, interaction state, the
   robot's replies, hits), ``person_space.png`` / ``robot_space.png`` / ``meta_space.png``
   (the recognised trajectories), ``fight.json`` (the decision log) and, on request,
-  ``fight.mp4`` (the robot and the person's ghost facing it).
+  ``fight.mp4`` (the robot and the person's ghost facing it). A scenario's ``pushes:`` reach
+  the closed loop (:func:`~mimetic_scenarios.build.make_pushes`); ``metrics.json`` lists them
+  (``pushes``) and ``mimetic run`` prints a line of them (:func:`push_summary`).
 - :func:`demo_main` -- ``mimetic demo``: on a fresh machine with no external data, trains on
   procedural fights, fights 30 s and writes ``runs/demo/`` with ``fight.mp4`` (unless
   ``--no-video``); ``mimetic demo --symbols`` is the former symbol-level demo.
@@ -20,20 +22,25 @@ import argparse
 import json
 import os
 import sys
+import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from mimetic_control.config import ControllerConfig, load_config
+from mimetic_control.loop import Push
+from mimetic_scenarios.build import make_pushes
 from mimetic_scenarios.demo import main as symbol_demo
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.plots import plot_fight_spaces, plot_fight_timeline
 from mimetic_scenarios.fight.run import FightRun, fight_model, run_fight
 from mimetic_scenarios.fight.training import FightTrainingConfig, train_fight_model
 from mimetic_scenarios.fight.video import FightVideoRecorder
+from mimetic_scenarios.schema import ImitateStreamSpec
 
-from mimetic.config import load, to_dict
+from mimetic.config import check_option, load, to_dict
 from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
 from mimetic.outputs import (
@@ -45,10 +52,11 @@ from mimetic.outputs import (
     staged_files,
     write_json,
 )
-from mimetic.progress import is_quiet
+from mimetic.progress import progress
 
-__all__ = ["progress_bar", "train_main", "run_fight_folder", "demo_main", "STABILITY_KEYS",
-           "FIGHT_KEYS", "FIGHT_FILES", "DEMO_FILES", "close_video", "check_model_folder"]
+__all__ = ["progress_bar", "train_main", "run_fight_folder", "demo_main", "push_summary",
+           "STABILITY_KEYS", "FIGHT_KEYS", "FIGHT_FILES", "DEMO_FILES", "close_video",
+           "check_model_folder"]
 
 STABILITY_KEYS = ("fell", "self_contacts", "joint_limit_violations", "nan_count",
                   "qp_failures", "qp_failures_unrecovered", "min_com_margin_m",
@@ -95,16 +103,28 @@ def check_model_folder(out: str | Path, config: str | Path | None, overwrite: bo
     return p
 
 
-def progress_bar(stage: str, frac: float, *, width: int = 30) -> None:
-    """Draw ``[#####.....]  50% stage`` on stderr (one line, redrawn) -- only on a terminal
-    and unless quiet (``mimetic -q``, ``MIMETIC_QUIET``), like :mod:`mimetic.progress`."""
-    if is_quiet() or not sys.stderr.isatty():
-        return
-    n = int(round(width * min(max(frac, 0.0), 1.0)))
-    sys.stderr.write(f"\r[{'#' * n}{'.' * (width - n)}] {frac:4.0%} {stage:<40}")
-    if frac >= 1.0:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+_BAR: dict[str, Any] = {}  # the open bar of progress_bar: its stage and tqdm
+_BAR_LOCK = threading.Lock()  # training reports from worker threads
+
+
+def progress_bar(stage: str, frac: float) -> None:
+    """``f(stage, fraction done)`` for training and fights: one :func:`mimetic.progress.progress`
+    bar per stage (in percent; a new stage closes the previous bar, a fraction >= 1 closes
+    it), so it is drawn only on a terminal and never when quiet (``mimetic -q``,
+    ``MIMETIC_QUIET``)."""
+    with _BAR_LOCK:
+        bar = _BAR.get("bar")
+        if bar is not None and _BAR.get("stage") != stage:
+            bar.close()
+            bar = None
+        if bar is None:
+            bar = progress(total=100, desc=stage, unit="%", file=sys.stderr,
+                           bar_format="{l_bar}{bar}| {n:.0f}%")
+            _BAR.update(stage=stage, bar=bar)
+        bar.update(round(100.0 * min(max(frac, 0.0), 1.0), 1) - bar.n)
+        if frac >= 1.0:
+            bar.close()
+            _BAR.clear()
 
 
 def train_main(args: argparse.Namespace) -> int:
@@ -135,8 +155,10 @@ def _status(holder: dict[str, Any], model: InteractionModel) -> str:
 
 def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: ControllerConfig,
                      out: Path, *, model: InteractionModel | None = None,
-                     video: str | None = None, source: str | None = None) -> FightRun:
-    """One fight written into the folder ``out`` (module doc); returns the run.
+                     video: str | None = None, source: str | None = None,
+                     pushes: Sequence[Push] = (), connect_s: float | None = None) -> FightRun:
+    """One fight written into the folder ``out`` (module doc); returns the run (``pushes``,
+    ``connect_s``: :func:`~.run.run_fight`'s).
 
     The folder's files are written atomically once the fight is over, ``metrics.json`` last
     (with ``"status": "ok"``); the caller checks the folder before (:mod:`mimetic.outputs`)."""
@@ -150,7 +172,7 @@ def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: Controlle
     ok = False
     try:
         run = run_fight(spec, seed, duration, cfg, model=model, frame_callback=rec,
-                        source=source,
+                        source=source, pushes=pushes, connect_s=connect_s,
                         on_start=lambda ref, pts: holder.update(ref=ref, points=pts),
                         progress=lambda f: progress_bar(f"fight ({duration:.0f} s)", f))
         ok = True
@@ -164,7 +186,8 @@ def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: Controlle
         run.result.recorder.plot(stage / "traces.png", title=f"virtual fight, seed {seed}")
         plot_fight_timeline(log, m["per_attack"], model, run.reference.player.history,
                             stage / "fight_timeline.png", hits=run.hits,
-                            t_end=float(m["sim_time_s"]), title=f"virtual fight, seed {seed}")
+                            t_end=float(m["sim_time_s"]), title=f"virtual fight, seed {seed}",
+                            pushes=m.get("pushes", ()))
         plot_fight_spaces(model, log, stage)
         arrays = {k: np.asarray(v).tolist() for k, v in log.items() if k != "person_q"}
         (stage / "fight.json").write_text(json.dumps({"decisions": arrays}) + "\n")
@@ -172,9 +195,23 @@ def run_fight_folder(spec: FightSpec, seed: int, duration: float, cfg: Controlle
     return run
 
 
+def push_summary(m: dict[str, Any]) -> dict[str, Any]:
+    """The pushes of a fight's metrics in one line: how many were applied, how many landed
+    during an attack or a reply (the robot not in guard), the recovery counters."""
+    rows = m.get("pushes", [])
+    return {"pushes": sum(r["applied"] for r in rows),
+            "during_attack_or_reply": sum(r["applied"] and (r["attack"] is not None
+                                                            or r["robot"] != "guard")
+                                          for r in rows),
+            **{k: m.get(k) for k in ("recovery_triggers", "recovery_steps", "return_steps",
+                                     "unrecovered_pushes")}}
+
+
 def _print_summary(m: dict[str, Any], out: Path) -> None:
     print(json.dumps({k: m[k] for k in STABILITY_KEYS}))
     print(json.dumps({k: m[k] for k in FIGHT_KEYS}))
+    if m.get("pushes"):
+        print(json.dumps(push_summary(m)))
     print(f"run folder: {out}", file=sys.stderr)
 
 
@@ -184,8 +221,12 @@ def fight_scenario_main(args: argparse.Namespace, spec: Any, cfg: ControllerConf
     if spec.fight is None:
         raise ConfigError("a fight scenario needs a 'fight:' block", field="fight")
     dur = spec.duration_s if args.duration is None else float(args.duration)
+    connect_s = getattr(args, "connect_s", None)
+    if connect_s is not None:
+        connect_s = check_option(connect_s, ImitateStreamSpec, "connect_s", "--connect-s")
     run = run_fight_folder(spec.fight, args.seed, dur, cfg, out, video=args.video,
-                           source=getattr(args, "source", None))
+                           source=getattr(args, "source", None), pushes=make_pushes(spec),
+                           connect_s=connect_s)
     if args.json_out:
         write_json(args.json_out, run.metrics)
     _print_summary(run.metrics, out)

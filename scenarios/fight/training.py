@@ -129,12 +129,14 @@ def _demos_person(cfg: FightTrainingConfig) -> dict[str, list[np.ndarray]]:
 
 
 def fit_space(demos: dict[str, list[np.ndarray]], cfg: FightTrainingConfig, *,
-              n_states: int | None = None) -> tuple[ProtoSymbolSpace, SparsenessCompensation]:
+              n_states: int | None = None, min_var: float = 1e-4
+              ) -> tuple[ProtoSymbolSpace, SparsenessCompensation]:
     """A proto space of ``demos`` (frames ``cfg.dt`` apart; ``n_states`` default
-    ``cfg.n_states``) and its compensation from the stepwise recognition of the demos."""
+    ``cfg.n_states``; HMM variance floor ``min_var``, the proto level's default) and its
+    compensation from the stepwise recognition of the demos."""
     n_dims = cfg.n_dims or len(demos) - 1
     space = ProtoSymbolSpace.fit(demos, dt=cfg.dt, n_states=n_states or cfg.n_states,
-                                 n_dims=n_dims, n_iter=cfg.n_iter)
+                                 n_dims=n_dims, n_iter=cfg.n_iter, min_var=min_var)
     rec = StepwiseRecogniser(space, span=cfg.span, step=1)
     traces = [rec.run(x) for seqs in demos.values() for x in seqs]
     return space, SparsenessCompensation.from_trace(space, traces)

@@ -318,7 +318,8 @@ class StreamFeed:
             self._ended = True
             self._end(t, "bye")
             return None
-        if not first and not self._queue and self._stopped():
+        if (not first and not self._queue and not self.receiver.ended(self.person)
+                and self._stopped()):  # (a BYE: ended at the next frame time, as "bye")
             self._end(t, "timeout")
             return None
         if self._latest is None:
