@@ -61,7 +61,7 @@ from mimetic_scenarios.fight.real import (
     train_real_model,
 )
 from mimetic_scenarios.fight.run import run_fight
-from mimetic_scenarios.fight.session import progress_bar
+from mimetic_scenarios.fight.session import check_model_folder, progress_bar
 from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
 
 from mimetic.config import to_dict
@@ -326,81 +326,58 @@ def format_tables(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main(args: argparse.Namespace) -> int:
-    """``mimetic eval fight --data DIR [--cv subject] [--json OUT] [--no-cache] [--seed N]``
-    (``--seed``: the training seed)."""
-    if getattr(args, "cv", "subject") != "subject":
-        raise ConfigError(f"unknown --cv {args.cv!r}: expected subject", field="--cv")
-    seed = int(getattr(args, "seed", 0) or 0)
+def _config(args: argparse.Namespace) -> RealFightConfig:
+    """The :class:`RealFightConfig` of a command line: the training seed, ``--clips`` /
+    ``--cross-dataset`` (:data:`CROSS_DATASET`), ``--set KEY=VALUE`` (module CLI only)."""
     base = RealFightConfig()
-    cfg = replace(base, training=replace(base.training, seed=seed))
-    r = evaluate(args.data, cfg=cfg, cache=not getattr(args, "no_cache", False),
-                 progress=progress_bar)
-    print(format_tables(r))
-    print(f"({r['episodes']} strikes of {len(r['subjects'])} held-out subjects, "
-          f"{r['sim_s']:.0f} s simulated; wall {r['wall_s']:.0f} s)", file=sys.stderr)
-    if getattr(args, "json_out", None):
-        write_json(args.json_out, r)
-    return 0
-
-
-
-def _cli(argv: Sequence[str] | None = None) -> int:
-    """``python -m mimetic_benchmarks.fight_real --data DIR [--subjects S ...]
-    [--max-per-subject N] [--clips CLIP ...] [--no-train-clips] [--no-whole] [--set KEY=VALUE
-    ...] [--json OUT]``: :func:`evaluate` on some held-out subjects, or with ``--clips``
-    :func:`evaluate_clips`; ``--set`` overrides a :class:`RealFightConfig` field (e.g.
-    ``rest_s=1`` and ``person_min_var=0.03``: :data:`CROSS_DATASET`, the default with
-    ``--clips`` or ``--cross-dataset``); ``--save-model DIR`` only trains and saves."""
-    ap = argparse.ArgumentParser(prog="python -m mimetic_benchmarks.fight_real")
-    ap.add_argument("--data", required=True)
-    ap.add_argument("--subjects", nargs="+")
-    ap.add_argument("--max-per-subject", type=int)
-    ap.add_argument("--clips", nargs="+", help="unlabelled clips (Bandai BVH) held out in turn")
-    ap.add_argument("--no-train-clips", action="store_true",
-                    help="train on --data only (not on the other clips' strikes)")
-    ap.add_argument("--no-whole", action="store_true", help="episodes only, no whole-clip run")
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--cross-dataset", action="store_true",
-                    help="the CROSS_DATASET settings (the default with --clips)")
-    ap.add_argument("--save-model", metavar="DIR",
-                    help="only train on every subject of --data (and the --clips' strikes) and "
-                         "save the model (for `model: DIR` in a fight scenario)")
-    ap.add_argument("--json", dest="json_out")
-    a = ap.parse_args(argv)
-    base = RealFightConfig()
-    if a.clips or a.cross_dataset:
+    base = replace(base, training=replace(base.training, seed=int(getattr(args, "seed", 0) or 0)))
+    if getattr(args, "clips", None) or getattr(args, "cross_dataset", False):
         base = replace(base, **CROSS_DATASET)
     over: dict[str, Any] = {}
-    for kv in a.set:
+    for kv in getattr(args, "set", None) or ():
         key, _, val = kv.partition("=")
-        if not hasattr(base, key):
-            raise ConfigError(f"--set {kv!r}: RealFightConfig has no field {key!r}", field="--set")
+        if key == "training" or not hasattr(base, key):
+            raise ConfigError(f"--set {kv!r}: RealFightConfig has no number field {key!r}",
+                              field="--set")
         over[key] = type(getattr(base, key))(float(val))
-    cfg = replace(base, **over)
-    if a.save_model:
-        strikes, idles, _ = load_strikes(a.data, dt=cfg.training.dt)
-        extra = load_clip_strikes(a.clips, dt=cfg.training.dt) if a.clips else ([], [])
+    return replace(base, **over)
+
+
+def main(args: argparse.Namespace) -> int:
+    """``mimetic eval fight --data DIR [--cv subject] [--subjects S ...] [--max-per-subject N]
+    [--clips CLIP ... [--no-train-clips] [--no-whole]] [--cross-dataset] [--save-model DIR]
+    [--json OUT] [--no-cache] [--seed N]`` (``--seed``: the training seed): :func:`evaluate`
+    leaving one subject out, or with ``--clips`` :func:`evaluate_clips`; ``--save-model DIR``
+    only trains on every subject (and the clips' strikes) and saves the model folder."""
+    if getattr(args, "cv", "subject") != "subject":
+        raise ConfigError(f"unknown --cv {args.cv!r}: expected subject", field="--cv")
+    cfg = _config(args)
+    clips = getattr(args, "clips", None)
+    cache = not getattr(args, "no_cache", False)
+    if getattr(args, "save_model", None):
+        force = bool(getattr(args, "force", False))
+        check_model_folder(args.save_model, None, force, option="--save-model")
+        strikes, idles, _ = load_strikes(args.data, dt=cfg.training.dt, cache=cache)
+        extra = load_clip_strikes(clips, dt=cfg.training.dt) if clips else ([], [])
         model = train_real_model([*strikes, *extra[0]], [*idles, *extra[1]], cfg,
                                  progress=progress_bar)
-        print(f"saved {model.save(a.save_model)}", file=sys.stderr)
+        print(f"saved {model.save(args.save_model, overwrite=force)}",
+              file=sys.stderr)
         return 0
-    if a.clips:
-        r = evaluate_clips(a.data, a.clips, cfg=cfg, train_clips=not a.no_train_clips,
-                           whole=not a.no_whole, progress=progress_bar)
+    if clips:
+        r = evaluate_clips(args.data, clips, cfg=cfg,
+                           train_clips=not getattr(args, "no_train_clips", False),
+                           whole=not getattr(args, "no_whole", False), progress=progress_bar)
         for run in r["whole_clip"]:
             print(f"whole clip {run['clip']}: {run['right_replies']}/{run['strikes']} right, "
                   f"replies {run['replies']}, fell {run['fell']}", file=sys.stderr)
     else:
-        r = evaluate(a.data, cfg=cfg, subjects=a.subjects, max_per_subject=a.max_per_subject,
+        r = evaluate(args.data, cfg=cfg, subjects=getattr(args, "subjects", None),
+                     max_per_subject=getattr(args, "max_per_subject", None), cache=cache,
                      progress=progress_bar)
     print(format_tables(r))
     print(f"({r['episodes']} strikes, {r['sim_s']:.0f} s simulated; wall {r['wall_s']:.0f} s)",
           file=sys.stderr)
-    if a.json_out:
-        write_json(a.json_out, r)
+    if getattr(args, "json_out", None):
+        write_json(args.json_out, r)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(_cli())

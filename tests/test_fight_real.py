@@ -21,6 +21,7 @@ import pytest
 from mimetic_benchmarks.fight_real import fight_spec, main, run_episode
 from mimetic_control.config import load_config
 from mimetic_robot.model import STAND_POSE
+from mimetic_scenarios.fight.clips import CROSS_DATASET
 from mimetic_scenarios.fight.real import (
     EXCHANGES,
     IDLE_LABEL,
@@ -39,8 +40,10 @@ from mimetic_scenarios.fight.reference import FightReference
 from mimetic_scenarios.fight.run import annotate
 from mimetic_scenarios.fight.training import FightTrainingConfig
 
+from mimetic.cli import main as cli_main
 from mimetic.config import parse
 from mimetic.errors import ConfigError, DataFormatError
+from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.playback import PatternPlayer
 from mimetic.interaction.strategy import make_strategy
 from mimetic.symbols.generation import MotionGenerator
@@ -217,3 +220,35 @@ def test_eval_fight_command_writes_the_report(dataset: Callable[[str], Path],
     with pytest.raises(ConfigError, match="at least 2 subjects"):
         main(argparse.Namespace(data=str(folder / "Seq1_1.csv"), cv="subject", json_out=None,
                                 no_cache=True, seed=0))
+
+
+def test_eval_fight_options_through_the_command_line(dataset: Callable[[str], Path],
+                                                     tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """``mimetic eval fight``: bad options are refused before any work, and ``--save-model``
+    with ``--cross-dataset`` writes a model that observes the person relative to their rest
+    posture (what a Bandai or live person needs)."""
+    csv = dataset("precog") / "Dataset" / "CSV"
+    folder = tmp_path / "two"
+    folder.mkdir()
+    for name in ("Seq1_1.csv", "Seq1_2.csv"):
+        _first_strikes(csv / name, folder / name)
+    taken = tmp_path / "taken"
+    taken.mkdir()
+    (taken / "notes.txt").write_text("mine\n")
+    for argv, message in (
+        (["--set", "bogus=1"], "RealFightConfig has no number field 'bogus'"),
+        (["--max-per-subject", "0"], "--max-per-subject"),
+        (["--save-model", str(taken)], "--save-model"),
+    ):
+        assert cli_main(["-q", "eval", "fight", "--data", str(folder), *argv]) == 2, argv
+        assert message in capsys.readouterr().err, argv
+    assert (taken / "notes.txt").read_text() == "mine\n"  # nothing already saved is lost
+    out = tmp_path / "xd"
+    assert cli_main(["-q", "eval", "fight", "--data", str(folder), "--cross-dataset",
+                     "--save-model", str(out)]) == 0
+    info = InteractionModel.load(out).info
+    assert info["person_rest"]["rest_s"] == CROSS_DATASET["rest_s"] > 0, info["person_rest"]
+    assert cli_main(["-q", "eval", "fight", "--data", str(folder), "--save-model",
+                     str(out)]) == 2  # an existing model folder needs --force
+    assert "--force" in capsys.readouterr().err

@@ -50,6 +50,31 @@ def _add_json(p: argparse.ArgumentParser, helptext: str = "write the results as 
     p.set_defaults(outputs=(("json_out", "--json"),), inputs=inputs)
 
 
+def add_fight_eval_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``mimetic eval fight`` beyond ``--data``/``--cv``."""
+    p.add_argument("--subjects", nargs="+", metavar="S",
+                   help="hold out only these subjects (default: every subject in turn)")
+    number(p, "--max-per-subject", "max_per_subject", type=int, default=None,
+           help="at most N strikes per held-out subject")
+    p.add_argument("--clips", nargs="+", metavar="CLIP", default=None,
+                   help="unlabelled clips (Bandai-Namco BVH) held out in turn: their strikes "
+                        "are found from the clip's kinematics (implies --cross-dataset)")
+    p.add_argument("--no-train-clips", action="store_true",
+                   help="with --clips: train on --data only, not on the other clips' strikes")
+    p.add_argument("--no-whole", action="store_true",
+                   help="with --clips: strike episodes only, no whole-clip run")
+    p.add_argument("--cross-dataset", action="store_true",
+                   help="observe the person relative to their rest posture, 0.03 rad^2 HMM "
+                        "variance floor (CROSS_DATASET; for people of other datasets)")
+    p.add_argument("--save-model", metavar="DIR", default=None,
+                   help="only train on every subject of --data (and the --clips' strikes) and "
+                        "save the model folder (for `model: DIR` in a fight scenario; --force "
+                        "replaces a model folder)")
+    p.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE",
+                   help="override a number field of RealFightConfig (before/after runs), e.g. "
+                        "rest_s=1 person_min_var=0.03")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the full argument parser (no heavy imports)."""
     parser = _Parser(
@@ -144,7 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", required=True, help="PRECOG folder (or another strike dataset)")
     p.add_argument("--cv", choices=["subject"], default="subject",
                    help="leave one subject out (default)")
-    _add_json(p, inputs=("data",))
+    add_fight_eval_options(p)
+    _add_json(p, inputs=("data", "clips"))
     p.set_defaults(status_outputs=("json_out",))
     p.add_argument("--no-cache", action="store_true",
                    help="retarget mocap data afresh (bypass $MIMETIC_CACHE)")

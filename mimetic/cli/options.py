@@ -35,6 +35,7 @@ RANGES: dict[str, tuple[type, dict[str, Any]]] = {
     "rate": (float, spec(lo=1.0, hi=1000.0, unit="Hz")),
     "send_port": (int, spec(lo=1, hi=65535)),
     "seconds": (float, spec(gt=0.0, hi=86400.0, unit="s")),
+    "max_per_subject": (int, spec(lo=1, hi=100_000)),
 }
 
 #: options whose range is a config field (``module:Class.field``)

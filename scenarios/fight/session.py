@@ -82,23 +82,24 @@ def close_video(video: Any, *, keep: bool) -> None:
     video.close()
 
 
-def check_model_folder(out: str | Path, config: str | Path | None, overwrite: bool) -> Path:
+def check_model_folder(out: str | Path, config: str | Path | None, overwrite: bool, *,
+                       option: str = "--out") -> Path:
     """Refuse, before any training, a ``mimetic train --out`` that :meth:`InteractionModel.save`
     would refuse after it, or that would delete the training YAML (inside the folder).
 
     Raises:
-        OutputError: naming ``--out`` and what to do.
+        OutputError: naming ``option`` (``--out``) and what to do.
     """
     p = Path(out)
     if config is not None and (same_file(p, config) or Path(config).resolve().is_relative_to(
             p.resolve())):
-        raise OutputError("--out", p, f"holds the training config {config} (an input, which "
+        raise OutputError(option, p, f"holds the training config {config} (an input, which "
                                       "replacing the folder would delete): choose another folder")
     if p.is_symlink():
-        raise OutputError("--out", p, "is a symbolic link: refusing to replace it")
+        raise OutputError(option, p, "is a symbolic link: refusing to replace it")
     if p.exists() and not (overwrite and (p / "model.json").is_file()):
-        raise OutputError("--out", p, "exists; refusing to replace it (choose a new folder, or "
-                                      "pass --overwrite for a model folder)")
+        raise OutputError(option, p, "exists; refusing to replace it (choose a new folder, or "
+                                      "pass --force (--overwrite) for a model folder)")
     check_output_folder(p.parent if str(p.parent) else Path("."), force=True)
     return p
 
