@@ -177,7 +177,8 @@ class StepRecovery:
             vx, vy = (xw - prev[0]) / self.cfg.wbc_dt, (yw - prev[1]) / self.cfg.wbc_dt
             if vx * vx + vy * vy >= self.sc.trigger_rate_mps ** 2:  # a push, not a pattern
                 ahead = (x + vx * self.sc.predict_s, y + vy * self.sc.predict_s)
-        m_now, m_ahead = pl.predicted_margin(x, y, poly), pl.predicted_margin(*ahead, poly)
+        m_now = pl.predicted_margin(x, y, poly)
+        m_ahead = m_now if ahead == (x, y) else pl.predicted_margin(*ahead, poly)
         # while settling back to guard the robot still moves: a capture point just past the
         # edge is the ankles' (another trigger margin further out)
         extra = self.sc.trigger_margin_m if self.state in ("recovered", "returning") else 0.0
