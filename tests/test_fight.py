@@ -266,6 +266,7 @@ def test_closed_loop_fight(model: InteractionModel) -> None:
         assert m["self_contacts"] == 0 and m["joint_limit_violations"] == 0
         assert m["nan_count"] == 0 and m["qp_failures_unrecovered"] == 0
     for m in fights:
+        assert m["attacks_from"] == "person"  # the procedural person's own attacks are scored
         assert m["min_com_margin_m"] >= 0.008  # baseline 1.26-1.38 cm
         assert m["reaction_latency_s"]["median"] <= 0.45
     attacks = sum(m["attacks"] for m in fights)

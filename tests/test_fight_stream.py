@@ -97,6 +97,7 @@ def test_streamed_boxer_is_answered_and_the_run_ends_with_the_stream(
     replies = [x for x in played if x != "guard"]
     assert replies[:2] == ["duck", "punch_left"], played
     assert m["attacks"] >= 1 and m["right_reply_rate"] > 0, m["per_attack"]
+    assert m["attacks_from"] == "recognised"  # no ground truth on a stream: said so
     # the run ended with the stream (once the reply had played out), not at DURATION_S
     end = m["ended_by_reference_s"]
     assert end is not None and st["ended_s"] <= end < st["ended_s"] + 8.0, (end, st)

@@ -288,6 +288,9 @@ def run_fight(
         "decision_step_us": {"median": float(np.median(steps)) if steps.size else None,
                              "p99": float(np.percentile(steps, 99)) if steps.size else None},
         "strategy": strategy.name,
+        # what the score counts as an attack: the person's own (ground truth), or -- for a
+        # recorded or live person -- the runs of the recognised symbol (no ground truth)
+        "attacks_from": "person" if fight is not None else "recognised",
         "fight_wall_s": round(time.perf_counter() - t0, 2),
     })
     if pushed:

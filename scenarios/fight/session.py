@@ -213,6 +213,10 @@ def _print_summary(m: dict[str, Any], out: Path) -> None:
     print(json.dumps({k: m[k] for k in FIGHT_KEYS}))
     if m.get("pushes"):
         print(json.dumps(push_summary(m)))
+    if m.get("attacks_from") == "recognised":
+        print("note: this person has no ground truth: the attacks scored are the runs of the "
+              "recognised symbol, so a misrecognition counts as an attack (`mimetic eval "
+              "fight` scores labelled strikes)", file=sys.stderr)
     print(f"run folder: {out}", file=sys.stderr)
 
 
