@@ -15,7 +15,6 @@ from mimetic_benchmarks.fight_real import fight_spec, run_episode
 from mimetic_control.config import load_config
 from mimetic_robot.model import STAND_POSE
 from mimetic_scenarios.fight.clips import (
-    CROSS_DATASET,
     annotate_strikes,
     clip_q,
     load_clip_strikes,
@@ -23,17 +22,12 @@ from mimetic_scenarios.fight.clips import (
 from mimetic_scenarios.fight.person import PersonObserver
 from mimetic_scenarios.fight.real import (
     REAL_REPLIES,
-    RealFightConfig,
     RecordedAttacker,
     StrikeSegment,
-    load_strikes,
     person_observation,
     strike_episode,
-    train_real_model,
 )
-from mimetic_scenarios.fight.reference import FightReference
-from mimetic_scenarios.fight.run import annotate
-from mimetic_scenarios.fight.training import FightTrainingConfig
+from mimetic_scenarios.fight.run import fight_reference
 
 from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.strategy import make_strategy
@@ -84,15 +78,8 @@ def bandai() -> Path:
 
 
 @pytest.fixture(scope="module")
-def model(tmp_path_factory: pytest.TempPathFactory) -> InteractionModel:
-    csv = _require_dataset("precog") / "Dataset" / "CSV"
-    folder = tmp_path_factory.mktemp("seq12")
-    for name in (f"Seq{k}_{n}.csv" for k in (1, 2) for n in range(2, 8)):
-        (folder / name).symlink_to(csv / name)
-    strikes, idles, _ = load_strikes(folder)
-    cfg = RealFightConfig(training=FightTrainingConfig(n_iter=10, n_robot_demos=4),
-                          **CROSS_DATASET)  # type: ignore[arg-type]
-    return train_real_model(strikes, idles, cfg)
+def model(cross_dataset_model: InteractionModel) -> InteractionModel:
+    return cross_dataset_model
 
 
 def test_the_clips_strikes_are_found(bandai: Path) -> None:
@@ -111,13 +98,8 @@ def _replies(model: InteractionModel, seg: StrikeSegment) -> list[str]:
     spec = fight_spec()
     ep = strike_episode(seg, answer_s=6.0)
     att = RecordedAttacker(ep)
-    ref = FightReference(model, lambda t: att.frame(t)[:2], make_strategy(spec.strategy),
-                         annotate=annotate, lookahead_s=spec.lookahead_s,
-                         meta_hysteresis=spec.meta_hysteresis,
-                         robot_hysteresis=spec.robot_hysteresis,
-                         temperature=float(model.info["config"]["temperature"]),
-                         person_velocity_s=float(model.info["person_velocity_s"]),
-                         meta_lock_s=float(model.info["meta_lock_s"]))
+    ref = fight_reference(model, lambda t: att.frame(t)[:2], make_strategy(spec.strategy), spec,
+                          dt=DT)
     for k in range(int(round(ep.duration / DT))):
         ref.reference(k * DT)
     return [model.robot_space.names[p.symbol] for p in ref.player.history]

@@ -37,7 +37,7 @@ from mimetic_scenarios.fight.real import (
     train_real_model,
 )
 from mimetic_scenarios.fight.reference import FightReference
-from mimetic_scenarios.fight.run import annotate
+from mimetic_scenarios.fight.run import fight_reference
 from mimetic_scenarios.fight.training import FightTrainingConfig
 
 from mimetic.cli import main as cli_main
@@ -150,15 +150,9 @@ def test_bad_settings_and_data_are_clear_errors(tmp_path: Path) -> None:
 # -- with the data ------------------------------------------------------------------------
 def _kinematic(model, ep, strategy: str = "short_circuit") -> FightReference:  # type: ignore[no-untyped-def]
     """The decision loop alone (no physics), sampled every 30 ms as the closed loop does."""
-    spec = fight_spec()
     att = RecordedAttacker(ep)
-    ref = FightReference(model, lambda t: att.frame(t)[:2], make_strategy(strategy),
-                         annotate=annotate, lookahead_s=spec.lookahead_s,
-                         meta_hysteresis=spec.meta_hysteresis,
-                         robot_hysteresis=spec.robot_hysteresis,
-                         temperature=float(model.info["config"]["temperature"]),
-                         person_velocity_s=float(model.info["person_velocity_s"]),
-                         meta_lock_s=float(model.info["meta_lock_s"]))
+    ref = fight_reference(model, lambda t: att.frame(t)[:2], make_strategy(strategy),
+                          fight_spec(), dt=DT)
     for k in range(int(round(ep.duration / DT))):
         ref.reference(k * DT)
     return ref
@@ -194,13 +188,19 @@ def test_streamed_strikes_get_the_right_reply(dataset: Callable[[str], Path],
     assert {model.robot_space.names[p.symbol] for p in ref.player.history} == {"guard"}
 
 
-def test_eval_fight_command_writes_the_report(dataset: Callable[[str], Path],
-                                              tmp_path: Path) -> None:
+def _two_subjects(dataset: Callable[[str], Path], tmp_path: Path) -> Path:
+    """A PRECOG folder of two subjects' first strikes (Seq1_1, Seq1_2)."""
     csv = dataset("precog") / "Dataset" / "CSV"
     folder = tmp_path / "two"
     folder.mkdir()
     for name in ("Seq1_1.csv", "Seq1_2.csv"):
         _first_strikes(csv / name, folder / name)
+    return folder
+
+
+def test_eval_fight_command_writes_the_report(dataset: Callable[[str], Path],
+                                              tmp_path: Path) -> None:
+    folder = _two_subjects(dataset, tmp_path)
     out = tmp_path / "fight.json"
     args = argparse.Namespace(data=str(folder), cv="subject", json_out=str(out),
                               no_cache=True, seed=0)
@@ -228,11 +228,7 @@ def test_eval_fight_options_through_the_command_line(dataset: Callable[[str], Pa
     """``mimetic eval fight``: bad options are refused before any work, and ``--save-model``
     with ``--cross-dataset`` writes a model that observes the person relative to their rest
     posture (what a Bandai or live person needs)."""
-    csv = dataset("precog") / "Dataset" / "CSV"
-    folder = tmp_path / "two"
-    folder.mkdir()
-    for name in ("Seq1_1.csv", "Seq1_2.csv"):
-        _first_strikes(csv / name, folder / name)
+    folder = _two_subjects(dataset, tmp_path)
     taken = tmp_path / "taken"
     taken.mkdir()
     (taken / "notes.txt").write_text("mine\n")

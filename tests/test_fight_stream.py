@@ -17,10 +17,7 @@ import pytest
 from conftest import _require_dataset
 from mimetic_benchmarks.fight_real import fight_spec
 from mimetic_control.config import load_config
-from mimetic_scenarios.fight.clips import CROSS_DATASET
-from mimetic_scenarios.fight.real import RealFightConfig, load_strikes, train_real_model
 from mimetic_scenarios.fight.run import run_fight
-from mimetic_scenarios.fight.training import FightTrainingConfig
 from mimetic_scenarios.imitation import load_person_motion
 
 from mimetic.interaction.model import InteractionModel
@@ -53,15 +50,8 @@ def _cut(motion: SkeletonMotion, start: float, stop: float) -> SkeletonMotion:
 
 
 @pytest.fixture(scope="module")
-def model(tmp_path_factory: pytest.TempPathFactory) -> InteractionModel:
-    csv = _require_dataset("precog") / "Dataset" / "CSV"
-    folder = tmp_path_factory.mktemp("seq12")
-    for name in (f"Seq{k}_{n}.csv" for k in (1, 2) for n in range(2, 8)):
-        (folder / name).symlink_to(csv / name)
-    strikes, idles, _ = load_strikes(folder)
-    cfg = RealFightConfig(training=FightTrainingConfig(n_iter=10, n_robot_demos=4),
-                          **CROSS_DATASET)  # type: ignore[arg-type]
-    return train_real_model(strikes, idles, cfg)
+def model(cross_dataset_model: InteractionModel) -> InteractionModel:
+    return cross_dataset_model
 
 
 def test_streamed_boxer_is_answered_and_the_run_ends_with_the_stream(

@@ -39,6 +39,7 @@ from mimetic.evaluation.interaction_route import (
     proto_spaces,
     with_states,
 )
+from mimetic.interaction.meta import meta_variance_floor
 from mimetic.interaction.relation import TwoPartyRecording
 from mimetic.symbols.hmm import LeftRightHMM
 from mimetic.symbols.hmm_bank import HMMBank
@@ -59,8 +60,6 @@ DEFAULT_GRID: tuple[dict[str, Any], ...] = (
 )
 #: Inner folds (of whole recording groups) of the selection.
 SELECT_FOLDS = 3
-#: Relative variance floor of the meta HMMs (:meth:`MetaSpace.fit`'s default).
-_META_VAR_FLOOR = 0.05
 
 
 def candidates(base: RouteSettings, grid: Sequence[Mapping[str, Any]]) -> list[RouteSettings]:
@@ -73,8 +72,7 @@ def _meta_bank(trajs: Mapping[str, Sequence[np.ndarray]], st: RouteSettings
     """Per-class meta HMMs as :meth:`MetaSpace.fit` trains them (shared variance floor,
     every segment ends in the last state); classes without trajectories are left out."""
     names = [c for c in trajs if trajs[c]]
-    pooled = np.concatenate([x for c in names for x in trajs[c]])
-    floor = max(_META_VAR_FLOOR * float(pooled.var(axis=0).mean()), 1e-9)
+    floor = meta_variance_floor({c: trajs[c] for c in names})
     models = [LeftRightHMM(st.meta_states, n_iter=st.n_iter, min_var=floor, end_in_last=True)
               .fit(list(trajs[c])) for c in names]
     return names, HMMBank(models)

@@ -25,7 +25,20 @@ from mimetic.symbols.hmm_passes import forward_block, log_transitions
 from mimetic.symbols.recognition import SparsenessCompensation, StepwiseRecogniser
 from mimetic.symbols.space import ProtoSymbolSpace
 
-__all__ = ["MetaSpace", "joint_trajectory"]
+__all__ = ["META_VAR_FLOOR", "MetaSpace", "joint_trajectory", "meta_variance_floor"]
+
+#: Default variance floor of the meta HMM states, as a fraction of the mean variance of the
+#: pooled training points of all classes (:meth:`MetaSpace.fit`).
+META_VAR_FLOOR = 0.05
+
+
+def meta_variance_floor(trajectories: Mapping[str, Sequence[np.ndarray]],
+                        var_floor: float = META_VAR_FLOOR) -> float:
+    """The one variance floor [space units^2] of every meta HMM state: ``var_floor`` x the
+    mean variance of the pooled points of ``trajectories`` (see :meth:`MetaSpace.fit`)."""
+    pooled = np.concatenate([np.asarray(x, dtype=np.float64)
+                             for seqs in trajectories.values() for x in seqs])
+    return max(float(var_floor) * float(pooled.var(axis=0).mean()), 1e-9)
 
 
 def joint_trajectory(x_robot: np.ndarray, x_person: np.ndarray, robot_scale: float = 1.0
@@ -98,7 +111,7 @@ class MetaSpace:
         n_states: int = 10,
         n_dims: int = 3,
         n_iter: int = 20,
-        var_floor: float = 0.05,
+        var_floor: float = META_VAR_FLOOR,
         span_frames: int = 8,
         n_frames: int = 100,
         reg: float = 1e-3,
@@ -125,9 +138,7 @@ class MetaSpace:
             reg: covariance regularisation of the compensation [space units^2].
             robot_scale: see the class doc.
         """
-        pooled = np.concatenate([np.asarray(x, dtype=np.float64)
-                                 for seqs in trajectories.values() for x in seqs])
-        floor = max(float(var_floor) * float(pooled.var(axis=0).mean()), 1e-9)
+        floor = meta_variance_floor(trajectories, var_floor)
         space = ProtoSymbolSpace.fit(trajectories, dt=dt, n_states=n_states, n_dims=n_dims,
                                      n_iter=n_iter, min_var=floor, end_in_last=True)
         rec = StepwiseRecogniser(space, span=int(span_frames), step=1)

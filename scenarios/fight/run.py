@@ -43,7 +43,7 @@ from mimetic.interaction.strategy import Strategy, make_strategy
 from mimetic.paths import data_root
 from mimetic.stream.source import DEFAULT_CONNECT_S, open_receiver, parse_udp_source
 
-__all__ = ["FightRun", "fight_model", "procedural_person", "run_fight"]
+__all__ = ["FightRun", "fight_model", "fight_reference", "procedural_person", "run_fight"]
 
 Callback = Callable[[Any, Any], None]
 
@@ -137,6 +137,24 @@ def annotate(q: np.ndarray, dt: float) -> np.ndarray:
     return support_from_motion(q, dt, lag_s=LAG_S)
 
 
+def fight_reference(model: InteractionModel,
+                    person_frame: Callable[[float], tuple[np.ndarray, str] | None],
+                    strategy: Strategy, spec: FightSpec, *, dt: float = 0.03
+                    ) -> FightReference:
+    """The fight's decision loop for ``model`` with the settings of ``spec`` and of the model
+    (its softmax temperature, person velocity window and meta lock); ``dt`` [s]: the decision
+    period. :func:`run_fight` uses it; tests run it alone (no physics)."""
+    return FightReference(model, person_frame, strategy, annotate=annotate, decision_period=dt,
+                          decisions=spec.decisions, lookahead_s=spec.lookahead_s,
+                          meta_hysteresis=spec.meta_hysteresis,
+                          robot_hysteresis=spec.robot_hysteresis,
+                          temperature=float(model.info.get("config", {}).get(
+                              "temperature", spec.training.temperature)),
+                          person_velocity_s=float(model.info.get("person_velocity_s", 0.0)),
+                          meta_lock_s=(spec.meta_lock_s
+                                       or float(model.info.get("meta_lock_s", 0.0)) or None))
+
+
 def run_fight(
     spec: FightSpec,
     seed: int,
@@ -203,15 +221,7 @@ def run_fight(
         current["points"] = BodyPoints.place(body.points(f[0], f[2]), spec.distance_m)
         return f[0], f[1]
 
-    ref = FightReference(model, person_frame, strategy, annotate=annotate, decision_period=dt,
-                         decisions=spec.decisions, lookahead_s=spec.lookahead_s,
-                         meta_hysteresis=spec.meta_hysteresis,
-                         robot_hysteresis=spec.robot_hysteresis,
-                         temperature=float(model.info.get("config", {}).get(
-                             "temperature", spec.training.temperature)),
-                         person_velocity_s=float(model.info.get("person_velocity_s", 0.0)),
-                         meta_lock_s=(spec.meta_lock_s
-                                      or float(model.info.get("meta_lock_s", 0.0)) or None))
+    ref = fight_reference(model, person_frame, strategy, spec, dt=dt)
     if isinstance(feed, StreamFeed):  # a stream that has ended ends the run (once replied)
         ref.person_ended = lambda: feed.ended  # type: ignore[union-attr]
     if fight is not None:
