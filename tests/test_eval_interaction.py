@@ -18,7 +18,12 @@ from mimetic.errors import ConfigError, DataFormatError
 from mimetic.evaluation.interaction import evaluate_interaction, folds_by_group
 from mimetic.evaluation.interaction_reply import dtw_rms
 from mimetic.evaluation.interaction_route import RouteSettings, SymbolRoute, with_states
-from mimetic.evaluation.interaction_select import DEFAULT_GRID, select_route
+from mimetic.evaluation.interaction_select import (
+    DEFAULT_GRID,
+    EXTEND_AXES,
+    edge_step,
+    select_route,
+)
 from mimetic.interaction.meta import MetaSpace
 from mimetic.interaction.relation import TwoPartyRecording
 from mimetic.mocap.registry import load_motion
@@ -99,7 +104,10 @@ def test_cv_sets_runs_end_to_end_and_writes_the_figures(cv_result):
     assert sum(c["folds"] for c in r["selection"]["chosen"]) == len(SETS)
     for f in r["per_fold"]:
         assert set(f["selected"]) == {k for g in grid for k in g}
-        assert [s["candidate"] for s in f["scores"]] == grid
+        assert [s["candidate"] for s in f["scores"]][:len(grid)] == grid
+        # beyond the grid only along a continuous axis, one geometric step at a time
+        for s in f["scores"][len(grid):]:
+            assert s["extended"] and set(s["candidate"]) <= set(EXTEND_AXES)
         assert f["scores"][f["index"]]["hits"] == max(s["hits"] for s in f["scores"])
     # the other way of generating the reply, computed in the same run
     assert r["reply_other"]["reply"] == "point"
@@ -274,3 +282,19 @@ def test_closed_loop_reply_is_the_recognised_class_reply_from_the_robot_start_po
         disp = gen[-1, :20] - q0
         assert disp[10 + c] == pytest.approx(0.6, abs=0.12)
         assert np.abs(np.delete(disp, 10 + c)).max() < 0.15
+
+
+def test_a_winner_at_the_grid_edge_is_followed_outward():
+    base = RouteSettings()  # temperature 3, robot_scale 0.3
+    grid = [{}, {"temperature": 1.0}, {"temperature": 9.0}, {"meta_states": 8}]
+    assert edge_step(base, grid, {"temperature": 9.0}) == {"temperature": 27.0}
+    assert edge_step(base, grid, {"temperature": 1.0}) == {"temperature": pytest.approx(1 / 3)}
+    assert edge_step(base, [*grid, {"temperature": 27.0}], {"temperature": 27.0}) == {
+        "temperature": 81.0}
+    assert edge_step(base, [{}, {"robot_scale": 1.0}], {"robot_scale": 1.0}) == {
+        "robot_scale": pytest.approx(1 / 0.3)}
+    # not at an edge, not continuous, the default, or two settings at once: no step
+    assert edge_step(base, [*grid, {"temperature": 27.0}], {"temperature": 9.0}) is None
+    assert edge_step(base, grid, {"meta_states": 8}) is None
+    assert edge_step(base, grid, {}) is None
+    assert edge_step(base, grid, {"temperature": 9.0, "robot_scale": 1.0}) is None

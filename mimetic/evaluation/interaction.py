@@ -72,7 +72,13 @@ from mimetic.evaluation.interaction_route import (
     SymbolRoute,
     with_states,
 )
-from mimetic.evaluation.interaction_select import DEFAULT_GRID, SELECT_FOLDS, select_route
+from mimetic.evaluation.interaction_select import (
+    DEFAULT_GRID,
+    EXTEND_AXES,
+    EXTEND_STEPS,
+    SELECT_FOLDS,
+    select_route,
+)
 from mimetic.interaction.relation import TwoPartyRecording
 
 __all__ = ["FRACTIONS", "Fold", "folds_by_group", "evaluate_interaction"]
@@ -303,13 +309,21 @@ def evaluate_interaction(
 
 def _selection_summary(per_fold: Sequence[dict[str, Any]], grid: Sequence[Mapping[str, Any]],
                        inner_folds: int) -> dict[str, Any]:
-    """How often each candidate of ``grid`` was chosen over the folds."""
-    counts = [sum(f["index"] == i for f in per_fold) for i in range(len(grid))]
+    """How often each candidate was chosen over the folds: the grid's, then the values
+    beyond its edge that some fold chose (``extended``)."""
+    chosen: list[dict[str, Any]] = [{"candidate": dict(g), "folds": 0} for g in grid]
+    for f in per_fold:
+        cand = f["scores"][f["index"]]["candidate"] if f.get("scores") else {}
+        row = next((c for c in chosen if c["candidate"] == cand), None)
+        if row is None:
+            row = {"candidate": dict(cand), "folds": 0, "extended": True}
+            chosen.append(row)
+        row["folds"] += 1
     return {"grid": [dict(g) for g in grid], "inner_folds": inner_folds,
             "objective": "mean of inner accuracy and accuracy_at 0.5 (meta recognition of "
                          "cross-fitted training points)",
-            "chosen": [{"candidate": dict(g), "folds": n} for g, n in zip(grid, counts,
-                                                                          strict=True)]}
+            "extend": {"axes": list(EXTEND_AXES), "steps": EXTEND_STEPS},
+            "chosen": chosen}
 
 
 def _unknown_summary(unknown: Sequence[dict[str, Any]]) -> dict[str, Any]:

@@ -13,8 +13,15 @@
    and classify the held inner fold's, whole and from the first half (start in state 1);
    the score is the mean of the two accuracies (the two figures issue 12 gates);
 3. keeps the best candidate (ties: the earlier one in the grid, whose first entry is the
-   a-priori default :class:`~mimetic.evaluation.interaction_route.RouteSettings`) and fits
-   the route with it on all training recordings.
+   a-priori default :class:`~mimetic.evaluation.interaction_route.RouteSettings`);
+4. follows a winner at the edge of its axis outward (:data:`EXTEND_AXES`, at most
+   :data:`EXTEND_STEPS` times): when the best candidate changes one continuous setting to the
+   largest (or smallest) value of that axis (the default and the grid's values), the next
+   value of the same geometric progression (temperature 9 after 3 -> 27) is scored the same
+   way and kept only if its inner hits are strictly more. Rule and limits were fixed before
+   the run that reports them; the integer settings (window, meta states) are not extended
+   because the recordings' lengths bound them;
+5. fits the route with the chosen candidate on all training recordings.
 
 The held inner fold's points come from symbols trained without its recording group, but the
 other inner folds' points were recognised by symbols that saw it: a mild optimism *inside*
@@ -45,7 +52,8 @@ from mimetic.symbols.hmm import LeftRightHMM
 from mimetic.symbols.hmm_bank import HMMBank
 from mimetic.symbols.space import ProtoSymbolSpace
 
-__all__ = ["DEFAULT_GRID", "SELECT_FOLDS", "candidates", "inner_score", "select_route"]
+__all__ = ["DEFAULT_GRID", "EXTEND_AXES", "EXTEND_STEPS", "SELECT_FOLDS", "candidates",
+           "edge_step", "inner_score", "select_route"]
 
 #: The candidates, as changes to :class:`RouteSettings` (first: the defaults), one setting at
 #: a time: every setting of the route that the previous release had chosen on development
@@ -60,11 +68,39 @@ DEFAULT_GRID: tuple[dict[str, Any], ...] = (
 )
 #: Inner folds (of whole recording groups) of the selection.
 SELECT_FOLDS = 3
+#: The continuous settings along which a winner at the grid's edge is followed (step 4).
+EXTEND_AXES = ("temperature", "robot_scale")
+#: At most this many values beyond the grid's edge per fold (step 4).
+EXTEND_STEPS = 2
 
 
 def candidates(base: RouteSettings, grid: Sequence[Mapping[str, Any]]) -> list[RouteSettings]:
     """``base`` changed by each grid entry."""
     return [replace(base, **dict(g)) for g in grid]
+
+
+def edge_step(base: RouteSettings, grid: Sequence[Mapping[str, Any]],
+              winner: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The next candidate beyond the grid's edge after ``winner`` (module doc, step 4), or
+    None when ``winner`` is not a single :data:`EXTEND_AXES` setting at the edge of its axis.
+
+    The axis is the default value of the setting and the grid's values for it; the next
+    value continues the geometric progression of the edge and its neighbour (3, 9 -> 27;
+    0.3, 1 -> 3.33; 3, 1 -> 1/3).
+    """
+    if len(winner) != 1:
+        return None
+    (key, value), = winner.items()
+    if key not in EXTEND_AXES:
+        return None
+    axis = sorted({float(getattr(base, key))} | {float(g[key]) for g in grid if key in g}
+                  | {float(value)})
+    if len(axis) < 2 or float(value) not in (axis[0], axis[-1]):
+        return None
+    edge, inner = (axis[-1], axis[-2]) if float(value) == axis[-1] else (axis[0], axis[1])
+    if edge <= 0.0 or inner <= 0.0:
+        return None
+    return {key: float(edge * edge / inner)}
 
 
 def _meta_bank(trajs: Mapping[str, Sequence[np.ndarray]], st: RouteSettings
@@ -125,6 +161,19 @@ def select_route(train: Sequence[TwoPartyRecording], base: RouteSettings,
             scores.append({"candidate": dict(g),
                            **inner_score(train, P, R, lls[c.span_frames], c, folds)})
         best = int(np.argmax([s["hits"] for s in scores]))  # the first of equal scores
+        seen = list(grid)
+        for _ in range(EXTEND_STEPS):
+            nxt = edge_step(st, seen, scores[best]["candidate"])
+            if nxt is None:
+                break
+            seen.append(nxt)
+            cands.append(replace(st, **nxt))
+            scores.append({"candidate": nxt, "extended": True,
+                           **inner_score(train, P, R, lls[cands[-1].span_frames], cands[-1],
+                                       folds)})
+            if scores[-1]["hits"] <= scores[best]["hits"]:
+                break
+            best = len(scores) - 1
     else:
         best = 0
     chosen = cands[best]
