@@ -156,6 +156,9 @@ class MetricsConfig(Config):
     self_contact_tolerance_m: float = field(lo=0.0, hi=0.02, unit="m",
                                             doc="robot geoms closer than this count as a "
                                                 "self-contact (0: penetration only)")
+    cop_edge_m: float = field(0.002, lo=0.0, hi=0.05, unit="m",
+                              doc="the CoP nearer a sole edge than this counts as on the edge "
+                                  "(cop_edge_s)")
 
 
 @dataclass(frozen=True)

@@ -128,7 +128,7 @@ def run_closed_loop(
     rec = MetricsRecorder(n_ticks, cfg.wbc_dt, lo, hi, sensors.torque_limit,
                           joint_tol=cfg.metrics.joint_limit_tolerance_rad,
                           sat_frac=cfg.metrics.torque_saturation_frac,
-                          foot_half=ctrl.prob.foot_half)
+                          foot_half=ctrl.prob.foot_half, cop_edge_m=cfg.metrics.cop_edge_m)
     meas = Measurement()
     q_ref, label = robot_model.STAND_POSE.copy(), "double"
     pending: tuple[np.ndarray, str] | None = None

@@ -17,7 +17,10 @@ the name or below):
 - ``min_com_margin_m``: signed distance of the measured CoM ground projection to the edges of
   the support polygon (the soles of the feet the controller treats as support, at their
   measured poses), positive inside; ``min_cop_margin_m``: the same for the measured CoP against
-  the soles actually in contact (normal force > 1 N);
+  the soles actually in contact (normal force > 1 N); ``cop_edge_s``: time [s] the measured
+  CoP is less than ``metrics.cop_edge_m`` inside those soles (or outside them): the feet roll
+  onto a sole edge (a heel, a toe, a side), which the minimum alone cannot show -- it is about
+  0 in every run that rolls a foot at all, for a moment or for seconds;
 - ``max_tilt_deg``: trunk tilt; ``max_swing_foot_height_m``: highest sole of the non-support
   foot during single support; ``min_swing_foot_height_m_single``: lowest one, after the first
   0.1 s of each single-support phase; ``single_support_s``;
@@ -104,8 +107,9 @@ class MetricsRecorder:
 
     def __init__(self, n_ticks: int, dt: float, lower: np.ndarray, upper: np.ndarray,
                  torque_limit: np.ndarray, *, joint_tol: float, sat_frac: float,
-                 foot_half: tuple[float, float]) -> None:
+                 foot_half: tuple[float, float], cop_edge_m: float = 0.002) -> None:
         self.n = 0
+        self.cop_edge_m = float(cop_edge_m)
         self.dt = dt
         self.lower = lower - joint_tol
         self.upper = upper + joint_tol
@@ -250,6 +254,7 @@ class MetricsRecorder:
             "resyncs": int(stats.resyncs),
             "min_com_margin_m": float(self.com_margin[sl].min()) if self.n else 0.0,
             "min_cop_margin_m": float(cop.min()) if cop.size else 0.0,
+            "cop_edge_s": float(np.count_nonzero(cop < self.cop_edge_m) * self.dt),
             "max_tilt_deg": float(np.degrees(self.tilt[sl].max())) if self.n else 0.0,
             "max_swing_foot_height_m": float(sw_single.max()) if sw_single.size else 0.0,
             "min_swing_foot_height_m_single": float(min(lows)) if lows else 0.0,

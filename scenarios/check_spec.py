@@ -56,6 +56,7 @@ DEFAULT_COUNTERS = ("self_contacts", "joint_limit_violations", "nan_count", "qp_
 DEFAULT_TOLERANCE: dict[str, tuple[str, float, float]] = {
     "min_com_margin_m": ("lower", 0.2, 0.003),
     "min_cop_margin_m": ("lower", 0.2, 0.003),
+    "cop_edge_s": ("higher", 0.25, 0.1),
     "max_tilt_deg": ("higher", 0.2, 1.0),
     "max_swing_foot_height_m": ("lower", 0.2, 0.01),
     "single_support_s": ("both", 0.2, 0.1),

@@ -88,6 +88,7 @@ class ExpectSpec(Config):
     # figures: {min, max}
     min_com_margin_m: Bound | None = _figure("CoM inside the support polygon [m]")
     min_cop_margin_m: Bound | None = _figure("CoP inside the soles in contact [m]")
+    cop_edge_s: Bound | None = _figure("time the CoP is on a sole edge (a foot rolls) [s]")
     max_tilt_deg: Bound | None = _figure("trunk tilt [deg]")
     max_swing_foot_height_m: Bound | None = _figure("swing-foot peak [m]")
     min_swing_foot_height_m_single: Bound | None = _figure("lowest swing sole in single "
@@ -105,7 +106,7 @@ class ExpectSpec(Config):
 #: figures that can only grow (MAX) or only shrink (MIN) as a run goes on: on a shortened run
 #: their upper (MAX) / lower (MIN) bounds still say something about the full run
 GROWING = ("max_tilt_deg", "max_swing_foot_height_m", "single_support_s", "max_jerk",
-           "max_ref_jerk", "sim_time_s")
+           "max_ref_jerk", "sim_time_s", "cop_edge_s")
 SHRINKING = ("min_com_margin_m", "min_cop_margin_m", "min_swing_foot_height_m_single",
              "min_command_limit_margin_rad")
 

@@ -3,12 +3,19 @@ with mj_contactForce, the vectorised support margins with the hull + signed_marg
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import mujoco
 import numpy as np
+import pytest
+from mimetic_control.config import load_config
 from mimetic_control.geometry import convex_hull, foot_corners, signed_margin
+from mimetic_control.loop import run_closed_loop
 from mimetic_control.measurement import Measurement, MujocoSensors
 from mimetic_control.metrics import support_margins
 from mimetic_robot import model as robot_model
+from mimetic_scenarios.build import make_reference
+from mimetic_scenarios.schema import load_scenario, resolve_scenario_path
 
 
 def _contact_truth(m: mujoco.MjModel, d: mujoco.MjData, sensors: MujocoSensors
@@ -78,3 +85,27 @@ def test_vectorised_support_margins_equal_hull_signed_margin() -> None:
         poly = convex_hull(np.vstack(corners))
         assert abs(got[i] - signed_margin(pts[i], poly)) < 1e-12, i
     assert (got > 0).sum() > 100 and (got < 0).sum() > 100
+
+
+def _run(name: str, seconds: float, **metrics: float) -> tuple[dict, np.ndarray]:
+    spec = load_scenario(resolve_scenario_path(name))
+    cfg = load_config()
+    cfg = replace(cfg, metrics=replace(cfg.metrics, **metrics))
+    res = run_closed_loop(cfg, make_reference(spec.reference, 0), seconds)
+    rec = res.recorder
+    rec.finalize()
+    return res.metrics, rec.cop_margin[:rec.n]
+
+
+def test_cop_edge_time_counts_the_ticks_a_foot_rolls_on_its_edge() -> None:
+    # the duck rises from its crouch at about 1 s with the CoP on the heels (rolling back),
+    # which the minimum margin (about 0 in any run that rolls at all) cannot tell apart
+    duck, cm = _run("duck", 1.3)
+    edge = np.isfinite(cm) & (cm < 0.002)
+    assert duck["cop_edge_s"] == pytest.approx(np.count_nonzero(edge) * 0.01)
+    assert duck["cop_edge_s"] >= 0.05
+    assert duck["min_cop_margin_m"] < 1e-4
+    wide, _ = _run("duck", 1.3, cop_edge_m=0.02)  # a wider edge band counts more ticks
+    assert wide["cop_edge_s"] > duck["cop_edge_s"]
+    guard, cm = _run("guard", 1.3)  # the guard stands on flat feet: never on an edge
+    assert guard["cop_edge_s"] == 0.0 and np.nanmin(cm) > 0.02

@@ -17,8 +17,8 @@ from mimetic.errors import ConfigError
 ALL = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 TIMING_KEYS = {"rtf", "wbc_solve_ms", "decision_step_us", "fight_wall_s"}
 REQUIRED = ("fell", "self_contacts", "joint_limit_violations", "nan_count", "qp_failures",
-            "qp_failures_unrecovered", "min_com_margin_m", "min_cop_margin_m", "max_tilt_deg",
-            "max_swing_foot_height_m", "single_support_s", "torque_saturation_frac",
+            "qp_failures_unrecovered", "min_com_margin_m", "min_cop_margin_m", "cop_edge_s",
+            "max_tilt_deg", "max_swing_foot_height_m", "single_support_s", "torque_saturation_frac",
             "tracking_rmse_rad", "max_jerk", "wbc_solve_ms", "rtf")
 
 

@@ -77,6 +77,7 @@ metrics:
   torque_saturation_frac: 0.99
   self_contact_tolerance_m: 0.001 # [m] any two non-adjacent robot bodies closer than this
                                   # (all pairs, checked every WBC tick) count as a self-contact
+  cop_edge_m: 0.002         # [m] the measured CoP nearer a sole edge counts in cop_edge_s
 
 stepping:                   # push recovery by stepping (mimetic_control.stepping)
   enabled: false
