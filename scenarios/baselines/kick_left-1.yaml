@@ -12,6 +12,7 @@ counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_fai
 figures:
   - {metric: min_com_margin_m, value: 0.0128673, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 1.09863e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: cop_edge_s, value: 0.65, worse: higher, rel: 0.25, abs: 0.1}
   - {metric: max_tilt_deg, value: 4.35118, worse: higher, rel: 0.2, abs: 1}
   - {metric: max_swing_foot_height_m, value: 0.11173, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 3.51, worse: both, rel: 0.2, abs: 0.1}

@@ -12,6 +12,7 @@ counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_fai
 figures:
   - {metric: min_com_margin_m, value: 0.0132651, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 3.94016e-08, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: cop_edge_s, value: 0.71, worse: higher, rel: 0.25, abs: 0.1}
   - {metric: max_tilt_deg, value: 3.57639, worse: higher, rel: 0.2, abs: 1}
   - {metric: max_swing_foot_height_m, value: 0.0938208, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 4.28, worse: both, rel: 0.2, abs: 0.1}

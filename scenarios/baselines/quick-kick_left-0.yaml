@@ -13,6 +13,7 @@ counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_fai
 figures:
   - {metric: min_com_margin_m, value: 0.0141682, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 1.98812e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: cop_edge_s, value: 0.18, worse: higher, rel: 0.25, abs: 0.1}
   - {metric: max_tilt_deg, value: 2.33736, worse: higher, rel: 0.2, abs: 1}
   - {metric: max_swing_foot_height_m, value: 0.107046, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 1.39, worse: both, rel: 0.2, abs: 0.1}

@@ -12,6 +12,7 @@ counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_fai
 figures:
   - {metric: min_com_margin_m, value: 0.0354523, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 1.73226e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: cop_edge_s, value: 1.68, worse: higher, rel: 0.25, abs: 0.1}
   - {metric: max_tilt_deg, value: 3.76706, worse: higher, rel: 0.2, abs: 1}
   - {metric: tracking_rmse_rad, value: 0.00760993, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: min_command_limit_margin_rad, value: 0.393963, worse: lower, rel: 0.2, abs: 0.003}

@@ -12,6 +12,7 @@ counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_fai
 figures:
   - {metric: min_com_margin_m, value: 0.0253583, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 1.11222e-06, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: cop_edge_s, value: 1.54, worse: higher, rel: 0.25, abs: 0.1}
   - {metric: max_tilt_deg, value: 2.0538, worse: higher, rel: 0.2, abs: 1}
   - {metric: tracking_rmse_rad, value: 0.032239, worse: higher, rel: 0.2, abs: 0.005}
   - {metric: max_ref_jerk, value: 300, worse: higher, rel: 0.2, abs: 50}

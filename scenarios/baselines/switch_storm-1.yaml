@@ -12,6 +12,7 @@ counters: [self_contacts, joint_limit_violations, nan_count, qp_failures, qp_fai
 figures:
   - {metric: min_com_margin_m, value: 0.0136419, worse: lower, rel: 0.2, abs: 0.003}
   - {metric: min_cop_margin_m, value: 6.94487e-07, worse: lower, rel: 0.2, abs: 0.003}
+  - {metric: cop_edge_s, value: 1.05, worse: higher, rel: 0.25, abs: 0.1}
   - {metric: max_tilt_deg, value: 2.54082, worse: higher, rel: 0.2, abs: 1}
   - {metric: max_swing_foot_height_m, value: 0.00654543, worse: lower, rel: 0.2, abs: 0.01}
   - {metric: single_support_s, value: 0.61, worse: both, rel: 0.2, abs: 0.1}
