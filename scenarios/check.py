@@ -35,7 +35,7 @@ from mimetic_scenarios.check_spec import (
     baseline_text,
     load_baseline,
 )
-from mimetic_scenarios.runner import push_sweep, run_scenario
+from mimetic_scenarios.runner import push_sweep_seeds, run_scenario
 from mimetic_scenarios.schema import PushSweepSpec, load_scenario, resolve_scenario_path
 
 from mimetic.errors import ConfigError
@@ -114,7 +114,7 @@ def run_entry(spec: BaselineSpec, path: Path) -> tuple[dict[str, Any], float]:
     cfg = apply_overrides(controller_config(scen, sp), spec.overrides)
     if sweep is not None:
         log: list[dict[str, Any]] = []
-        table = push_sweep(cfg, sweep, log=log)
+        table = push_sweep_seeds(cfg, sweep, log=log)["min"]  # the limit every seed survived
         return ({PUSH_PREFIX + k: v for k, v in table.items()},
                 sum(r["sim_s"] for r in log))
     res = run_scenario(scen, spec.seed, duration=spec.duration_s, cfg=cfg, scenario_path=sp)

@@ -36,7 +36,7 @@ from mimetic_scenarios.build import controller_config, make_imitation
 from mimetic_scenarios.expect import evaluate_expectations
 from mimetic_scenarios.fight.session import FIGHT_FILES, close_video, fight_scenario_main
 from mimetic_scenarios.imitation.video import GhostVideoRecorder
-from mimetic_scenarios.runner import push_sweep, run_scenario
+from mimetic_scenarios.runner import push_sweep_seeds, push_table_text, run_scenario
 from mimetic_scenarios.schema import ScenarioSpec, load_scenario, resolve_scenario_path
 
 from mimetic.config import to_dict
@@ -132,15 +132,22 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _push_sweep(args: argparse.Namespace, spec: ScenarioSpec, cfg: Any, out: Path) -> int:
-    table = push_sweep(cfg, spec.push_sweep)
-    metrics = {"scenario": spec.name, "push_sweep_max_impulse_Ns": table,
-               "push_duration_s": spec.push_sweep.duration, "status": "ok"}
+    sweep = spec.push_sweep
+    res = push_sweep_seeds(cfg, sweep)
+    # the limit every seed survived; with one seed, that seed's table
+    metrics = {"scenario": spec.name, "push_sweep_max_impulse_Ns": res["min"],
+               "push_sweep_seeds": list(sweep.seeds),
+               "push_sweep_median_Ns": res["median"], "push_sweep_max_Ns": res["max"],
+               "push_sweep_by_seed": {str(k): v for k, v in res["by_seed"].items()},
+               "push_duration_s": sweep.duration, "status": "ok"}
     write_json(out / "metrics.json", metrics)
     if args.json_out:
         write_json(args.json_out, metrics)
-    print(f"{'direction':<10} largest survived 0.1 s push [N s]")
-    for k, v in table.items():
-        print(f"{k:<10} {v:.3f}")
+    n = len(sweep.seeds)
+    print(push_table_text(res["min"], sweep.duration)
+          + ("" if n == 1 else f" -- the smallest over {n} seeds"))
+    if n > 1:
+        print(push_table_text(res["median"], sweep.duration) + f" -- the median over {n} seeds")
     return 0
 
 

@@ -5,6 +5,8 @@ them is :mod:`mimetic_scenarios.run_cli`.
 
 from __future__ import annotations
 
+import math
+import zlib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -85,23 +87,25 @@ def command_limit_margin(res: RunResult) -> float:
     return float(np.minimum(q - lo, hi - q).min())
 
 
-def pattern_reference(pattern: str) -> ReferenceSource:
-    """One nominal demonstration of ``pattern`` (amplitude 1, speed 1, no variation: the same
-    for every seed), then the guard pose for 10 s."""
-    spec = ReferenceSpec(kind="repeat", patterns=(pattern,), variation=0.0, gap_s=(10.0, 10.0))
-    return make_reference(spec, 0)
+#: the demonstration a varied push-sweep run (seed > 0) plays: drawn as the pattern scenarios
+#: draw theirs (scenarios/kick_left.yaml: amplitude 0.8-1.2, speed 0.85-1.15, variation 1)
+VARIED_DEMO = {"amplitude": (0.8, 1.2), "speed": (0.85, 1.15), "variation": 1.0}
 
 
-def push_window(cfg: ControllerConfig, pattern: str, duration: float) -> float:
-    """Start time [s] of a ``duration`` [s] push centred in the first single-support phase of
-    ``pattern`` (:func:`pattern_reference`) under ``cfg``, on the WBC tick grid; for a pattern
-    without single support, centred in the demonstration. Found by running the pattern once
-    unpushed (the loop is deterministic, so a pushed run is the same up to the push).
+def pattern_reference(pattern: str, seed: int = 0) -> ReferenceSource:
+    """One demonstration of ``pattern``, then the guard pose for 10 s. Seed 0: the nominal
+    demonstration (amplitude 1, speed 1, no variation); any other seed: a random one
+    (:data:`VARIED_DEMO`, drawn from that seed)."""
+    kw: dict[str, Any] = {"variation": 0.0} if seed == 0 else dict(VARIED_DEMO)
+    spec = ReferenceSpec(kind="repeat", patterns=(pattern,), gap_s=(10.0, 10.0), **kw)
+    return make_reference(spec, seed)
 
-    Raises:
-        ConfigError: the phase is shorter than the push.
-    """
-    ref = pattern_reference(pattern)
+
+def _window(cfg: ControllerConfig, pattern: str, duration: float, seed: int
+            ) -> tuple[float, float]:
+    """(start, end) [s] of the first single-support phase of the pattern's run (else of the
+    demonstration); see :func:`push_window`."""
+    ref = pattern_reference(pattern, seed)
     res = run_closed_loop(cfg, ref, 8.0)
     rec = res.recorder
     single = np.flatnonzero(rec.phase[:rec.n] == PHASE_CODES["single"])
@@ -116,21 +120,34 @@ def push_window(cfg: ControllerConfig, pattern: str, duration: float) -> float:
         raise ConfigError(f"the {'single-support phase' if single.size else 'demonstration'} "
                           f"of {pattern} lasts {t1 - t0:.2f} s, shorter than the "
                           f"{duration} s push", field="push_sweep.during")
-    start = 0.5 * (t0 + t1 - duration)
-    return round(start / cfg.wbc_dt) * cfg.wbc_dt
+    return float(t0), float(t1)
+
+
+def push_window(cfg: ControllerConfig, pattern: str, duration: float, seed: int = 0) -> float:
+    """Start time [s] of a ``duration`` [s] push centred in the first single-support phase of
+    ``pattern`` (:func:`pattern_reference` of ``seed``) under ``cfg``, on the WBC tick grid;
+    for a pattern without single support, centred in the demonstration. Found by running the
+    pattern once unpushed (the loop is deterministic, so a pushed run is the same up to the
+    push).
+
+    Raises:
+        ConfigError: the phase is shorter than the push.
+    """
+    t0, t1 = _window(cfg, pattern, duration, seed)
+    return round(0.5 * (t0 + t1 - duration) / cfg.wbc_dt) * cfg.wbc_dt
 
 
 def survives_push(cfg: ControllerConfig, direction: tuple[float, float, float],
                   impulse: float, *, push_time: float = 1.0, duration: float = 0.1,
-                  settle_s: float = 2.0, pattern: str | None = None,
+                  settle_s: float = 2.0, pattern: str | None = None, seed: int = 0,
                   log: list[dict[str, Any]] | None = None) -> bool:
     """True if the robot survives one trunk push (no fall within ``settle_s`` after it):
-    standing in guard, or -- ``pattern`` -- playing :func:`pattern_reference`. ``log`` gets
-    one record per run (impulse [N s], push_time [s], survived, sim_s [s])."""
+    standing in guard, or -- ``pattern`` -- playing :func:`pattern_reference` of ``seed``.
+    ``log`` gets one record per run (impulse [N s], push_time [s], survived, sim_s [s])."""
 
     push = Push(time=push_time, direction=direction, impulse=impulse, duration=duration)
     ref = ConstantReference(robot_model.STAND_POSE) if pattern is None else \
-        pattern_reference(pattern)
+        pattern_reference(pattern, seed)
     res = run_closed_loop(cfg, ref, push_time + duration + settle_s, pushes=[push])
     ok = not res.metrics["fell"]
     if log is not None:
@@ -139,27 +156,52 @@ def survives_push(cfg: ControllerConfig, direction: tuple[float, float, float],
     return ok
 
 
-def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *,
+def push_start(cfg: ControllerConfig, sweep: PushSweepSpec, pattern: str | None,
+               seed: int) -> float:
+    """When [s] the pushes of one ``during`` entry start for ``seed``: seed 0 at
+    ``push_time`` (standing) or in the middle of the pattern's single-support phase; any
+    other seed moved by up to ``jitter_s`` either way (uniform, drawn from the seed and the
+    entry; a pattern's push kept inside its phase), on the WBC tick grid."""
+    if pattern is None:
+        if seed == 0:
+            return sweep.push_time
+        t0, t1 = sweep.push_time, sweep.push_time + sweep.duration
+        lo, hi = 0.0, math.inf
+    else:
+        t0, t1 = _window(cfg, pattern, sweep.duration, seed)
+        lo, hi = t0, t1 - sweep.duration
+    start = 0.5 * (t0 + t1 - sweep.duration)
+    if seed != 0:
+        tag = zlib.crc32((pattern or STANDING).encode())
+        off = float(np.random.default_rng([seed, tag]).uniform(-1.0, 1.0)) * sweep.jitter_s
+        start = min(max(start + off, lo), hi)
+    return round(start / cfg.wbc_dt) * cfg.wbc_dt
+
+
+def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
                log: list[dict[str, Any]] | None = None) -> dict[str, float]:
-    """Largest survived impulse [N s] per direction, by bisection in [0, max_impulse].
+    """Largest survived impulse [N s] per direction, by bisection in [0, max_impulse], for one
+    seed (:func:`push_sweep_seeds`: every seed of ``sweep.seeds``).
 
     For every entry of ``sweep.during``: ``stand`` pushes the standing robot at
     ``push_time``; a pattern (e.g. ``kick_left``) pushes it in the middle of the pattern's
-    first single-support phase (:func:`push_window`; ``push_time`` unused). Keys: the
-    direction for ``stand`` (``forward``), ``<pattern>.<direction>`` otherwise
-    (``kick_left.forward``). ``log`` gets one record per simulated run (with its ``key``).
+    first single-support phase (:func:`push_window`; ``push_time`` unused). Seed 0 is that
+    nominal run; any other seed plays a random demonstration of the pattern
+    (:func:`pattern_reference`) and moves the push start (:func:`push_start`); every
+    direction of an entry is pushed in the same run. Keys: the direction for ``stand``
+    (``forward``), ``<pattern>.<direction>`` otherwise (``kick_left.forward``). ``log`` gets
+    one record per simulated run (with its ``key`` and ``seed``).
     """
 
     out = {}
     for during in sweep.during:
         pattern = None if during == STANDING else during
-        t_push = sweep.push_time if pattern is None else push_window(cfg, pattern,
-                                                                      sweep.duration)
+        t_push = push_start(cfg, sweep, pattern, seed)
         for name in sweep.directions:
             d = NAMED_DIRECTIONS[name]
             key = name if pattern is None else f"{pattern}.{name}"
             runs: list[dict[str, Any]] = []
-            kw = {"push_time": t_push, "duration": sweep.duration,
+            kw = {"push_time": t_push, "duration": sweep.duration, "seed": seed,
                   "settle_s": sweep.settle_s, "pattern": pattern, "log": runs}
             lo, hi = 0.0, sweep.max_impulse
             if survives_push(cfg, d, hi, **kw):
@@ -172,8 +214,26 @@ def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *,
                     hi = mid
             out[key] = lo
             if log is not None:
-                log.extend({"key": key, **r} for r in runs)
+                log.extend({"key": key, "seed": int(seed), **r} for r in runs)
     return out
+
+
+def seed_summary(by_seed: dict[int, dict[str, float]]) -> dict[str, dict[str, float]]:
+    """``min``, ``median`` and ``max`` over the seeds of every key of the per-seed tables."""
+    keys = list(next(iter(by_seed.values())))
+    vals = {k: np.array([t[k] for t in by_seed.values()]) for k in keys}
+    return {stat: {k: float(f(v)) for k, v in vals.items()}
+            for stat, f in (("min", np.min), ("median", np.median), ("max", np.max))}
+
+
+def push_sweep_seeds(cfg: ControllerConfig, sweep: PushSweepSpec, *,
+                     log: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    """:func:`push_sweep` for every seed of ``sweep.seeds``, one after the other (``mimetic
+    sweep`` runs them as parallel Ray tasks). Returns ``by_seed`` {seed: table} and
+    :func:`seed_summary`'s ``min``, ``median``, ``max`` tables; ``min`` is the limit every
+    seed survived."""
+    by_seed = {int(s): push_sweep(cfg, sweep, seed=int(s), log=log) for s in sweep.seeds}
+    return {"by_seed": by_seed, **seed_summary(by_seed)}
 
 
 def push_table_text(table: dict[str, float], duration: float) -> str:

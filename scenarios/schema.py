@@ -117,6 +117,16 @@ class PushSweepSpec(Config):
     settle_s: float = field(2.0, lo=0.1, hi=60.0, unit="s")
     during: tuple[str, ...] = field((STANDING,), choices=(STANDING, *PATTERN_NAMES),
                                     doc="stand, or a pattern pushed mid single support")
+    seeds: tuple[int, ...] = field((0,), lo=0, hi=2**31 - 1,
+                                   doc="one bisection per seed: 0 the nominal run, any other "
+                                       "a varied one (mimetic_scenarios.runner.push_sweep)")
+    jitter_s: float = field(0.05, lo=0.0, hi=1.0, unit="s",
+                            doc="a varied run's push starts up to this much earlier or later")
+
+    def validate(self) -> tuple[str, str] | None:
+        if not self.seeds or len(set(self.seeds)) != len(self.seeds):
+            return ("seeds", f"expected at least one seed, each once, got {list(self.seeds)}")
+        return None
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,7 @@ from mimetic_scenarios.sweep_report import (
     constant_figures,
     format_summary,
     plot_figures,
+    push_seed_table,
     value_text,
     write_failures,
     write_results,
@@ -309,7 +310,7 @@ def run_sweep(sweep_path: Path, out: Path | None = None, *, address: str | None 
     write_results(out, records, keys)
     failures = write_failures(out, records, keys)
     plot_figures(out, records, keys, spec.name)
-    summary = format_summary(records, keys)
+    summary = format_summary(records, keys) + push_seed_table(records, keys)
     same = constant_figures(records)
     if same:
         summary += ("\nthe same in every run (not plotted): "

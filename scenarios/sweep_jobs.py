@@ -60,8 +60,9 @@ def make_jobs(overrides: dict[str, Any],
               seeds: Sequence[int], duration_s: float | None) -> list[Job]:
     """The jobs of one override set: every scenario (label, spec, base controller config)
     x every seed, the overrides applied to the base config. A ``push_sweep`` scenario runs
-    once, with the first seed: the push bisection takes no seed (the robot stands or plays
-    the pattern's nominal demonstration), so every seed would repeat the same runs.
+    once per seed of its own ``push_sweep.seeds`` (default only 0, the nominal bisection:
+    :func:`mimetic_scenarios.runner.push_sweep`), not per seed of the sweep: a seed of the
+    sweep seeds the closed-loop scenarios, a push bisection is a much longer job.
 
     Raises:
         ConfigError: the controller config refuses an override (naming the key).
@@ -69,7 +70,7 @@ def make_jobs(overrides: dict[str, Any],
     jobs = []
     for label, spec, base in scenarios:
         cfg = apply_overrides(base, overrides)
-        for seed in (seeds[:1] if spec.push_sweep is not None else seeds):
+        for seed in (spec.push_sweep.seeds if spec.push_sweep is not None else seeds):
             jobs.append(Job(key=run_key(overrides, spec, cfg, seed, duration_s),
                             overrides=dict(overrides), scenario=label, spec=spec, cfg=cfg,
                             seed=int(seed), duration_s=duration_s))
@@ -109,7 +110,7 @@ def run_job(job: Job) -> dict[str, Any]:
                               "seed": int(job.seed), "duration_s": job.duration_s}
     try:
         if job.spec.push_sweep is not None:
-            table = push_sweep(job.cfg, job.spec.push_sweep)
+            table = push_sweep(job.cfg, job.spec.push_sweep, seed=job.seed)
             figures: dict[str, Any] = {f"push_limit_{d}_Ns": float(v) for d, v in table.items()}
             figures["push_limit_min_Ns"] = float(min(table.values()))
             metrics: dict[str, Any] = {"push_sweep_max_impulse_Ns": table}

@@ -23,8 +23,8 @@ try:  # optional: Parquet beside the CSV
 except ImportError:  # pragma: no cover - pyarrow is an optional extra
     pa = pq = None
 
-__all__ = ["constant_figures", "figure_names", "format_summary", "plot_figures", "value_text",
-           "write_failures", "write_results"]
+__all__ = ["constant_figures", "figure_names", "format_summary", "plot_figures",
+           "push_seed_table", "value_text", "write_failures", "write_results"]
 
 #: figures drawn on overview.png and shown in the summary table (when present)
 MAIN = ("fell", "min_com_margin_m", "min_cop_margin_m", "max_tilt_deg", "tracking_rmse_rad",
@@ -273,3 +273,33 @@ def format_summary(records: Sequence[dict[str, Any]], keys: Sequence[str]) -> st
             cells.append(_fmt(sum(vals) / len(vals) if vals else None, fig))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def push_seed_table(records: Sequence[dict[str, Any]], keys: Sequence[str]) -> str:
+    """Markdown table of the push limits over seeds (empty when no push bisection ran on
+    more than one seed): one row per pushed key (``push_limit_<key>_Ns``), one column per
+    override set and scenario, each cell ``min / median / max`` [N s] over its seeds."""
+    groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for r in sorted(records, key=_order(keys)):
+        if any(f.startswith("push_limit_") for f in r["figures"]):
+            groups[(*(r["overrides"].get(k) for k in keys), _label(r))].append(r)
+    if not any(len(rs) > 1 for rs in groups.values()):
+        return ""
+    figs = [f for f in figure_names([r for rs in groups.values() for r in rs])
+            if f.startswith("push_limit_") and f != "push_limit_min_Ns"]
+    head = ["push [N s]"] + [
+        ", ".join([*(f"{k}={value_text(v)}" for k, v in zip(keys, g[:-1], strict=True)),
+                   f"{g[-1]} ({len(groups[g])} seeds)"]) for g in groups]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for f in figs:
+        cells = [f[len("push_limit_"):-len("_Ns")]]
+        for rs in groups.values():
+            vals = sorted(x for r in rs if (x := _numeric(r["figures"].get(f))) is not None)
+            if not vals:
+                cells.append("-")
+                continue
+            n = len(vals)
+            med = vals[n // 2] if n % 2 else 0.5 * (vals[n // 2 - 1] + vals[n // 2])
+            cells.append(f"{vals[0]:.2f} / {med:.2f} / {vals[-1]:.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return ("\npush limits over seeds (min / median / max):\n\n" + "\n".join(lines) + "\n")

@@ -17,6 +17,7 @@ from mimetic_scenarios.build import controller_config
 from mimetic_scenarios.runner import (
     pattern_reference,
     push_sweep,
+    push_sweep_seeds,
     push_table_text,
     push_window,
     run_scenario,
@@ -118,3 +119,36 @@ def test_a_scenario_names_a_packaged_controller(tmp_path: Path) -> None:
     assert not controller_config(by_path, moved).stepping.enabled
     with pytest.raises(ConfigError, match="no_such_config"):
         controller_config(dataclasses.replace(spec, controller="no_such_config"), moved)
+
+
+def test_seeded_sweep_varies_the_pattern_and_the_push_start() -> None:
+    cfg = load_config(DEFAULT_CONFIG_PATH.parent / "stepping_off.yaml")  # shorter runs
+    sweep = PushSweepSpec(directions=("forward", "left"), during=("stand", "kick_left"),
+                          max_impulse=3.2, tolerance=0.8, settle_s=1.0, seeds=(0, 4, 7))
+    log: list[dict[str, Any]] = []
+    res = push_sweep_seeds(cfg, sweep, log=log)
+    # seed 0 is the nominal sweep, unchanged
+    assert res["by_seed"][0] == push_sweep(cfg, dataclasses.replace(sweep, seeds=(0,)))
+    starts = {(r["seed"], r["key"].partition(".")[0] if "." in r["key"] else "stand"):
+              r["push_time"] for r in log}
+    assert starts[0, "stand"] == 1.0 and starts[0, "kick_left"] == push_window(
+        cfg, "kick_left", 0.1)
+    # another seed: another demonstration of the kick (another single-support phase) and a
+    # push start moved by at most jitter_s, the push inside the phase
+    for seed in (4, 7):
+        assert starts[seed, "stand"] != 1.0 and abs(starts[seed, "stand"] - 1.0) <= 0.05 + 1e-9
+        assert starts[seed, "kick_left"] != starts[0, "kick_left"]
+        varied, nominal = pattern_reference("kick_left", seed), pattern_reference("kick_left")
+        assert not all(np.allclose(varied.reference(t)[0], nominal.reference(t)[0])
+                       for t in np.arange(0.0, 3.0, 0.03))
+        t = starts[seed, "kick_left"]
+        run = run_closed_loop(cfg, pattern_reference("kick_left", seed), t + 0.2)
+        k0 = int(round(t / cfg.wbc_dt))
+        assert np.all(run.recorder.phase[k0:k0 + 10] == SINGLE)
+    # every direction of a seed is pushed in the same situation
+    assert len({(r["seed"], r["push_time"]) for r in log}) == 2 * len(sweep.seeds)
+    for k in res["min"]:
+        vals = [t[k] for t in res["by_seed"].values()]
+        assert res["min"][k] == min(vals) <= res["median"][k] <= res["max"][k] == max(vals)
+    with pytest.raises(ConfigError, match=r"seeds.*each once"):
+        PushSweepSpec(seeds=(1, 1))

@@ -18,6 +18,8 @@ from mimetic_control.config import load_config
 from mimetic_robot.model import JOINT_NAMES
 from mimetic_scenarios.runner import push_sweep, run_scenario
 from mimetic_scenarios.schema import load_scenario
+from mimetic_scenarios.sweep_jobs import make_jobs
+from mimetic_scenarios.sweep_report import push_seed_table
 from mimetic_scenarios.sweep_spec import apply_overrides, load_sweep, points
 
 from mimetic.cli import main as cli_main
@@ -220,3 +222,23 @@ def test_tune_finds_the_best_of_its_trials(tmp_path: Path, shared_ray: None) -> 
     assert best["value"] == pytest.approx(float(low["tracking_rmse_rad"]))
     assert best["overrides"]["balance.com_kp"] == pytest.approx(float(low["balance.com_kp"]))
     assert "best (min mean tracking_rmse_rad" in stdout
+
+
+def test_a_seeded_push_sweep_is_one_job_per_seed_and_summarised_over_them() -> None:
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "push_sweep_seeds.yaml"
+    spec = load_scenario(path)
+    assert spec.push_sweep is not None and spec.push_sweep.seeds == tuple(range(10))
+    jobs = make_jobs({"stepping.enabled": False}, [("p", spec, load_config())], [0], None)
+    assert [j.seed for j in jobs] == list(range(10)) and len({j.key for j in jobs}) == 10
+    assert all(not j.cfg.stepping.enabled for j in jobs)
+    # min / median / max over the seeds of every pushed key, one column per override set
+    recs = [{"key": f"{v}{s}", "overrides": {"stepping.enabled": v}, "scenario": "p.yaml",
+             "scenario_name": "p", "seed": s, "failed": [], "error": None, "wall_s": 1.0,
+             "figures": {"push_limit_forward_Ns": lim + s, "push_limit_min_Ns": lim + s}}
+            for v, lim in ((True, 2.0), (False, 1.0)) for s in (0, 1, 2)]
+    text = push_seed_table(recs, ["stepping.enabled"])
+    rows = [ln for ln in text.splitlines() if ln.startswith("|")]
+    assert rows[0] == ("| push [N s] | stepping.enabled=False, p (3 seeds) | "
+                       "stepping.enabled=True, p (3 seeds) |")
+    assert rows[2] == "| forward | 1.00 / 2.00 / 3.00 | 2.00 / 3.00 / 4.00 |"
+    assert push_seed_table(recs[:1] + recs[3:4], ["stepping.enabled"]) == ""  # one seed each
