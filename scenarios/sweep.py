@@ -285,8 +285,9 @@ def run_sweep(sweep_path: Path, out: Path | None = None, *, address: str | None 
     if spec.tune is None:
         todo = [j for j in jobs if j.key not in finished]
         n_pts = len(points(spec))
-        once = sum(s.push_sweep is not None for _, s, _ in scenarios)
-        note = ", push sweeps once: they take no seed" if once and len(spec.seeds) > 1 else ""
+        pushed = [s.push_sweep.seeds for _, s, _ in scenarios if s.push_sweep is not None]
+        note = (", a push sweep on its own push_sweep.seeds: "
+                + ", ".join(str(len(p)) for p in pushed)) if pushed else ""
         print(f"sweep {spec.name}: {len(jobs)} runs ({n_pts} override sets x "
               f"{len(scenarios)} scenarios x {len(spec.seeds)} seeds{note}); "
               f"{len(jobs) - len(todo)} finished runs skipped, {len(todo)} to run", flush=True)
