@@ -92,6 +92,7 @@ def run_closed_loop(
     measurement_hook: Callable[[Measurement], None] | None = None,
     log_commands: bool = False,
     realtime_decisions: bool = False,
+    model_hook: Callable[[mujoco.MjModel], None] | None = None,
 ) -> RunResult:
     """Run the closed loop for ``duration`` [s] of simulated time; return the metrics.
 
@@ -108,9 +109,18 @@ def run_closed_loop(
             as late: the last reference is kept and the late answer applied at the next
             decision tick. Off by default so that headless runs are deterministic; a source
             that has nothing new returns ``None`` (always honoured).
+        model_hook: changes the simulated robot before the run (the plant only: the
+            controller keeps its nominal model), e.g. randomised masses, friction and servo
+            gains (:func:`mimetic_scenarios.runner.varied_model`).
     """
     m, d = robot_model.load_mujoco()
     m.opt.timestep = cfg.physics_dt
+    if model_hook is not None:
+        model_hook(m)
+        # the constants derived from masses and inertias (on scratch data: mj_setConst
+        # leaves its data at qpos0, and d holds the robot's start state)
+        mujoco.mj_setConst(m, mujoco.MjData(m))
+        mujoco.mj_forward(m, d)
     sensors = MujocoSensors(m)
     sensors.set_velocity_filter(cfg.balance.velocity_filter_hz, cfg.wbc_dt)
     monitor = SelfContactMonitor(m, cfg.metrics.self_contact_tolerance_m)

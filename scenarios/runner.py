@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import math
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import mujoco
 import numpy as np
 from mimetic_control.loop import NAMED_DIRECTIONS, Push, run_closed_loop
 from mimetic_control.reference import ConstantReference, ReferenceSource
@@ -101,12 +103,39 @@ def pattern_reference(pattern: str, seed: int = 0) -> ReferenceSource:
     return make_reference(spec, seed)
 
 
-def _window(cfg: ControllerConfig, pattern: str, duration: float, seed: int
-            ) -> tuple[float, float]:
+def varied_model(sweep: PushSweepSpec, seed: int) -> Callable[[mujoco.MjModel], None] | None:
+    """The simulated robot of a varied push-sweep run (None for seed 0, the nominal robot):
+    each body's mass and inertia scaled by a factor in ``1 +- mass_scale``, the sliding
+    friction of every geom by one factor in ``1 +- friction_scale``, each position servo's
+    stiffness and damping by a factor in ``1 +- servo_scale`` (uniform, drawn from the seed).
+    The controller keeps its nominal model: the variation is a model error, as on a real
+    robot."""
+    if seed == 0:
+        return None
+    rng = np.random.default_rng([seed, 0x6D6F64])
+
+    def hook(m: mujoco.MjModel) -> None:
+        def u(scale: float, n: int) -> np.ndarray:
+            return 1.0 + scale * rng.uniform(-1.0, 1.0, n)
+
+        k = u(sweep.mass_scale, m.nbody - 1)
+        m.body_mass[1:] *= k
+        m.body_inertia[1:] *= k[:, None]
+        m.geom_friction[:, 0] *= u(sweep.friction_scale, 1)[0]
+        g = u(sweep.servo_scale, m.nu)
+        m.actuator_gainprm[:, 0] *= g
+        m.actuator_biasprm[:, 1:3] *= g[:, None]
+
+    return hook
+
+
+def _window(cfg: ControllerConfig, pattern: str, duration: float, seed: int,
+            sweep: PushSweepSpec | None = None) -> tuple[float, float]:
     """(start, end) [s] of the first single-support phase of the pattern's run (else of the
     demonstration); see :func:`push_window`."""
     ref = pattern_reference(pattern, seed)
-    res = run_closed_loop(cfg, ref, 8.0)
+    hook = None if sweep is None else varied_model(sweep, seed)
+    res = run_closed_loop(cfg, ref, 8.0, model_hook=hook)
     rec = res.recorder
     single = np.flatnonzero(rec.phase[:rec.n] == PHASE_CODES["single"])
     if single.size:
@@ -140,15 +169,18 @@ def push_window(cfg: ControllerConfig, pattern: str, duration: float, seed: int 
 def survives_push(cfg: ControllerConfig, direction: tuple[float, float, float],
                   impulse: float, *, push_time: float = 1.0, duration: float = 0.1,
                   settle_s: float = 2.0, pattern: str | None = None, seed: int = 0,
+                  model_hook: Callable[[mujoco.MjModel], None] | None = None,
                   log: list[dict[str, Any]] | None = None) -> bool:
     """True if the robot survives one trunk push (no fall within ``settle_s`` after it):
-    standing in guard, or -- ``pattern`` -- playing :func:`pattern_reference` of ``seed``.
-    ``log`` gets one record per run (impulse [N s], push_time [s], survived, sim_s [s])."""
+    standing in guard, or -- ``pattern`` -- playing :func:`pattern_reference` of ``seed``;
+    ``model_hook`` changes the simulated robot (:func:`varied_model`). ``log`` gets one
+    record per run (impulse [N s], push_time [s], survived, sim_s [s])."""
 
     push = Push(time=push_time, direction=direction, impulse=impulse, duration=duration)
     ref = ConstantReference(robot_model.STAND_POSE) if pattern is None else \
         pattern_reference(pattern, seed)
-    res = run_closed_loop(cfg, ref, push_time + duration + settle_s, pushes=[push])
+    res = run_closed_loop(cfg, ref, push_time + duration + settle_s, pushes=[push],
+                          model_hook=model_hook)
     ok = not res.metrics["fell"]
     if log is not None:
         log.append({"impulse": float(impulse), "push_time": float(push_time), "survived": ok,
@@ -168,7 +200,7 @@ def push_start(cfg: ControllerConfig, sweep: PushSweepSpec, pattern: str | None,
         t0, t1 = sweep.push_time, sweep.push_time + sweep.duration
         lo, hi = 0.0, math.inf
     else:
-        t0, t1 = _window(cfg, pattern, sweep.duration, seed)
+        t0, t1 = _window(cfg, pattern, sweep.duration, seed, sweep)
         lo, hi = t0, t1 - sweep.duration
     start = 0.5 * (t0 + t1 - sweep.duration)
     if seed != 0:
@@ -187,8 +219,9 @@ def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
     ``push_time``; a pattern (e.g. ``kick_left``) pushes it in the middle of the pattern's
     first single-support phase (:func:`push_window`; ``push_time`` unused). Seed 0 is that
     nominal run; any other seed plays a random demonstration of the pattern
-    (:func:`pattern_reference`) and moves the push start (:func:`push_start`); every
-    direction of an entry is pushed in the same run. Keys: the direction for ``stand``
+    (:func:`pattern_reference`) on a robot of randomised masses, friction and servo gains
+    (:func:`varied_model`) and moves the push start (:func:`push_start`); every
+    direction of an entry is pushed in the same situation. Keys: the direction for ``stand``
     (``forward``), ``<pattern>.<direction>`` otherwise (``kick_left.forward``). ``log`` gets
     one record per simulated run (with its ``key`` and ``seed``).
     """
@@ -202,7 +235,8 @@ def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
             key = name if pattern is None else f"{pattern}.{name}"
             runs: list[dict[str, Any]] = []
             kw = {"push_time": t_push, "duration": sweep.duration, "seed": seed,
-                  "settle_s": sweep.settle_s, "pattern": pattern, "log": runs}
+                  "settle_s": sweep.settle_s, "pattern": pattern, "log": runs,
+                  "model_hook": varied_model(sweep, seed)}
             lo, hi = 0.0, sweep.max_impulse
             if survives_push(cfg, d, hi, **kw):
                 lo = hi

@@ -13,6 +13,7 @@ import pytest
 from mimetic_control.config import DEFAULT_CONFIG_PATH, load_config, packaged_config
 from mimetic_control.loop import run_closed_loop
 from mimetic_control.support import PHASE_CODES
+from mimetic_robot import model as robot_model
 from mimetic_scenarios.build import controller_config
 from mimetic_scenarios.runner import (
     pattern_reference,
@@ -21,6 +22,7 @@ from mimetic_scenarios.runner import (
     push_table_text,
     push_window,
     run_scenario,
+    varied_model,
 )
 from mimetic_scenarios.schema import PushSweepSpec, load_scenario, resolve_scenario_path
 
@@ -152,3 +154,34 @@ def test_seeded_sweep_varies_the_pattern_and_the_push_start() -> None:
         assert res["min"][k] == min(vals) <= res["median"][k] <= res["max"][k] == max(vals)
     with pytest.raises(ConfigError, match=r"seeds.*each once"):
         PushSweepSpec(seeds=(1, 1))
+
+
+def test_a_varied_seed_randomises_the_simulated_robot_within_its_bounds() -> None:
+    sweep = PushSweepSpec(mass_scale=0.05, friction_scale=0.2, servo_scale=0.1)
+    assert varied_model(sweep, 0) is None  # seed 0: the nominal robot
+    nominal, _ = robot_model.load_mujoco()
+    models = []
+    for seed in (3, 3, 5):
+        m, _ = robot_model.load_mujoco()
+        hook = varied_model(sweep, seed)
+        assert hook is not None
+        hook(m)
+        models.append(m)
+        k = m.body_mass[1:] / nominal.body_mass[1:]
+        assert np.all(np.abs(k - 1) <= 0.05 + 1e-12) and np.ptp(k) > 0.01
+        np.testing.assert_allclose(m.body_inertia[1:], nominal.body_inertia[1:] * k[:, None])
+        f = m.geom_friction[:, 0] / nominal.geom_friction[:, 0]
+        assert np.allclose(f, f[0]) and abs(f[0] - 1) <= 0.2
+        g = m.actuator_gainprm[:, 0] / nominal.actuator_gainprm[:, 0]
+        assert np.all(np.abs(g - 1) <= 0.1 + 1e-12)
+        np.testing.assert_allclose(m.actuator_biasprm[:, 1:3],
+                                   nominal.actuator_biasprm[:, 1:3] * g[:, None])
+    assert np.array_equal(models[0].body_mass, models[1].body_mass)  # the same seed, the same
+    assert not np.array_equal(models[0].body_mass, models[2].body_mass)
+    # the plant changed, the controller did not: the same commands differ in the closed loop
+    cfg = load_config()
+    runs = [run_closed_loop(cfg, pattern_reference("punch_left"), 1.0, log_commands=True,
+                            model_hook=h) for h in (None, varied_model(sweep, 3))]
+    diff = np.abs(np.array(runs[0].q_cmd_log) - np.array(runs[1].q_cmd_log)).max()
+    assert 1e-4 < diff < 0.2  # [rad]: the feedback answers another robot, a little
+    assert not runs[1].metrics["fell"]
