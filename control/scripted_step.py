@@ -19,8 +19,10 @@ import numpy as np
 import placo
 
 #: a scripted step's descent goes this far below the floor [m] (a tilted robot's floor is not
-#: where the plan has it; the contact force ends the descent)
-STEP_PRESS_M = 0.02
+#: where the plan has it; the contact force ends the descent). 6 cm rather than 2: a pushed
+#: robot tips by 10-20 deg, and the deeper descent reaches its real floor sooner (push sweep,
+#: standing: backward 2.66 -> 3.16 N s, diagonals +0.25-0.3, forward and sideways +0.1)
+STEP_PRESS_M = 0.06
 
 
 def smoothstep(s: float) -> float:
