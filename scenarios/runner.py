@@ -212,8 +212,11 @@ def push_start(cfg: ControllerConfig, sweep: PushSweepSpec, pattern: str | None,
 
 def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
                log: list[dict[str, Any]] | None = None) -> dict[str, float]:
-    """Largest survived impulse [N s] per direction, by bisection in [0, max_impulse], for one
-    seed (:func:`push_sweep_seeds`: every seed of ``sweep.seeds``).
+    """Largest survived impulse [N s] per direction, for one seed (:func:`push_sweep_seeds`:
+    every seed of ``sweep.seeds``): by bisection in [0, max_impulse], or -- ``method:
+    first_fall`` -- the last impulse survived below the first one that fell, pushing every
+    ``tolerance`` from the smallest up (survival is not monotone in the impulse: a bisection
+    can step over a fall).
 
     For every entry of ``sweep.during``: ``stand`` pushes the standing robot at
     ``push_time``; a pattern (e.g. ``kick_left``) pushes it in the middle of the pattern's
@@ -237,19 +240,37 @@ def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
             kw = {"push_time": t_push, "duration": sweep.duration, "seed": seed,
                   "settle_s": sweep.settle_s, "pattern": pattern, "log": runs,
                   "model_hook": varied_model(sweep, seed)}
-            lo, hi = 0.0, sweep.max_impulse
-            if survives_push(cfg, d, hi, **kw):
-                lo = hi
-            while hi - lo > sweep.tolerance:
-                mid = 0.5 * (lo + hi)
-                if survives_push(cfg, d, mid, **kw):
-                    lo = mid
-                else:
-                    hi = mid
-            out[key] = lo
+            out[key] = (_first_fall if sweep.method == "first_fall" else _bisect)(
+                cfg, d, sweep, kw)
             if log is not None:
                 log.extend({"key": key, "seed": int(seed), **r} for r in runs)
     return out
+
+
+def _bisect(cfg: ControllerConfig, d: tuple[float, float, float], sweep: PushSweepSpec,
+            kw: dict[str, Any]) -> float:
+    lo, hi = 0.0, sweep.max_impulse
+    if survives_push(cfg, d, hi, **kw):
+        return hi
+    while hi - lo > sweep.tolerance:
+        mid = 0.5 * (lo + hi)
+        if survives_push(cfg, d, mid, **kw):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _first_fall(cfg: ControllerConfig, d: tuple[float, float, float], sweep: PushSweepSpec,
+                kw: dict[str, Any]) -> float:
+    n = int(math.floor(sweep.max_impulse / sweep.tolerance + 1e-9))
+    last = 0.0
+    for k in range(1, n + 1):
+        x = k * sweep.tolerance
+        if not survives_push(cfg, d, x, **kw):
+            return last
+        last = x
+    return last
 
 
 def seed_summary(by_seed: dict[int, dict[str, float]]) -> dict[str, dict[str, float]]:

@@ -117,6 +117,11 @@ class PushSweepSpec(Config):
     settle_s: float = field(2.0, lo=0.1, hi=60.0, unit="s")
     during: tuple[str, ...] = field((STANDING,), choices=(STANDING, *PATTERN_NAMES),
                                     doc="stand, or a pattern pushed mid single support")
+    method: str = field("bisect", choices=("bisect", "first_fall"),
+                        doc="bisect: bisection in [0, max_impulse] (assumes a larger push "
+                            "never survives where a smaller one fell); first_fall: every "
+                            "tolerance step from the smallest up, the limit the last one "
+                            "survived before the first fall (several times the runs)")
     seeds: tuple[int, ...] = field((0,), lo=0, hi=2**31 - 1,
                                    doc="one bisection per seed: 0 the nominal run, any other "
                                        "a varied one (mimetic_scenarios.runner.push_sweep)")

@@ -185,3 +185,18 @@ def test_a_varied_seed_randomises_the_simulated_robot_within_its_bounds() -> Non
     diff = np.abs(np.array(runs[0].q_cmd_log) - np.array(runs[1].q_cmd_log)).max()
     assert 1e-4 < diff < 0.2  # [rad]: the feedback answers another robot, a little
     assert not runs[1].metrics["fell"]
+
+
+def test_first_fall_pushes_every_step_up_to_the_first_fall() -> None:
+    cfg = load_config(DEFAULT_CONFIG_PATH.parent / "stepping_off.yaml")
+    sweep = PushSweepSpec(directions=("forward",), max_impulse=2.0, tolerance=0.25,
+                          settle_s=1.0, method="first_fall")
+    log: list[dict[str, Any]] = []
+    table = push_sweep(cfg, sweep, log=log)
+    got = [(r["impulse"], r["survived"]) for r in log]
+    # 0.25, 0.5, ... each survived up to the limit, the next one fell, nothing after it
+    k = round(table["forward"] / 0.25)
+    assert got == [(0.25 * (i + 1), i < k) for i in range(k + 1)]
+    assert 1.0 <= table["forward"] <= 1.5  # ~1.31 N s standing on the soles
+    with pytest.raises(ConfigError, match=r"method.*unknown value 'scan'"):
+        PushSweepSpec(method="scan")
