@@ -185,6 +185,9 @@ class SteppingConfig(Config):
     min_foot_gap_m: float = field(lo=0.0, hi=0.1, unit="m", doc="between the soles")
     nominal_width_m: float = field(lo=0.0, hi=0.5, unit="m", doc="guard stance width")
     max_steps: int = field(lo=1, hi=10, doc="recovery steps per push")
+    chain_margin_m: float = field(lo=-0.1, hi=0.1, unit="m", doc="after a recovery "
+                                  "step, another one unless the capture point is this far "
+                                  "inside the polygon")
     cop_fraction: float = field(lo=0.0, hi=1.0, doc="stance CoP toward the capture point")
     capture_margin_m: float = field(lo=0.0, hi=0.05, unit="m")
     capture_blend: float = field(lo=0.0, hi=0.5)

@@ -6,8 +6,9 @@ point, predicted ``stepping.predict_s`` ahead, less than ``trigger_margin_m`` in
 support polygon) ``stepping``: the planner (:mod:`mimetic_control.step_planner`) picks the
 swing foot, where and when it lands; the schedule takes it as a
 :class:`~mimetic_control.support.ScriptedStep` (swing foot released at once, no weight shift);
-at touchdown the capture point is checked again and another step taken while it is still
-outside (at most ``max_steps``) -> ``recovered``: feet planted, CoM re-centred; after
+at touchdown the capture point is checked again and another step taken while it is less than
+``chain_margin_m`` inside (at most ``max_steps``) -> ``recovered``: feet planted, CoM
+re-centred; after
 ``return_delay_s`` in double support, once the measured CoM moves slower than
 ``return_calm_mps``, the last stepped foot steps back to its guard placement relative to the
 other (a slow step with the usual weight shift; ``return_step``) -> ``returning`` -> ``idle``
@@ -181,8 +182,15 @@ class StepRecovery:
         m_ahead = m_now if ahead == (x, y) else pl.predicted_margin(*ahead, poly)
         # while settling back to guard the robot still moves: a capture point just past the
         # edge is the ankles' (another trigger margin further out)
-        extra = self.sc.trigger_margin_m if self.state in ("recovered", "returning") else 0.0
-        if min(m_now, m_ahead) >= self.sc.trigger_margin_m + extra:
+        need = self.sc.trigger_margin_m
+        if self.state in ("recovered", "returning"):
+            need += self.sc.trigger_margin_m
+        elif self.state == "stepping":
+            # after a recovery step's touchdown: the next step unless the capture point is
+            # well inside -- one just inside does not settle, and a late trigger comes when
+            # the robot already tips (survival then fails in holes of the impulse)
+            need = self.sc.chain_margin_m
+        if min(m_now, m_ahead) >= need:
             return False
         xi = np.array(ahead if m_ahead < m_now else (x, y))
         feet = sched.prob.feet
