@@ -112,9 +112,10 @@ def varied_model(sweep: PushSweepSpec, seed: int) -> Callable[[mujoco.MjModel], 
     robot."""
     if seed == 0:
         return None
-    rng = np.random.default_rng([seed, 0x6D6F64])
 
     def hook(m: mujoco.MjModel) -> None:
+        rng = np.random.default_rng([seed, 0x6D6F64])  # the same robot at every call
+
         def u(scale: float, n: int) -> np.ndarray:
             return 1.0 + scale * rng.uniform(-1.0, 1.0, n)
 

@@ -177,6 +177,10 @@ def test_a_varied_seed_randomises_the_simulated_robot_within_its_bounds() -> Non
         np.testing.assert_allclose(m.actuator_biasprm[:, 1:3],
                                    nominal.actuator_biasprm[:, 1:3] * g[:, None])
     assert np.array_equal(models[0].body_mass, models[1].body_mass)  # the same seed, the same
+    again, _ = robot_model.load_mujoco()
+    hook(again)  # one hook (a bisection's every run) gives the same robot every time
+    assert np.array_equal(again.body_mass, models[2].body_mass)
+    assert np.array_equal(again.actuator_gainprm, models[2].actuator_gainprm)
     assert not np.array_equal(models[0].body_mass, models[2].body_mass)
     # the plant changed, the controller did not: the same commands differ in the closed loop
     cfg = load_config()
