@@ -7,16 +7,15 @@ support polygon) ``stepping``: the planner (:mod:`mimetic_control.step_planner`)
 swing foot, where and when it lands; the schedule takes it as a
 :class:`~mimetic_control.support.ScriptedStep` (swing foot released at once, no weight shift);
 at touchdown the capture point is checked again and another step taken while it is less than
-``chain_margin_m`` inside (at most ``max_steps``) -> ``recovered``: feet planted, CoM
-re-centred; after
-``return_delay_s`` in double support, once the measured CoM moves slower than
-``return_calm_mps``, the last stepped foot steps back to its guard placement relative to the
-other (a slow step with the usual weight shift; ``return_step``) -> ``returning`` -> ``idle``
-(never that calm within ``return_wait_s`` more: ``idle`` where the feet are). While not
-``idle`` the reference pattern is abandoned: the smoother is fed the guard pose (so the switch
-is jerk-limited) with a ``double`` label; the reference is followed again once idle and its
-own label is ``double`` (the pattern is resumed -- or replaced by whatever the decision loop
-says then).
+``chain_margin_m`` inside (at most ``max_steps``; the default -1 cm: while it is outside) ->
+``recovered``: feet planted, CoM re-centred; after ``return_delay_s`` in double support, once
+the measured CoM moves slower than ``return_calm_mps``, the last stepped foot steps back to its
+guard placement relative to the other (a slow step with the usual weight shift;
+``return_step``) -> ``returning`` -> ``idle`` (never that calm within ``return_wait_s`` more:
+``idle`` where the feet are). While not ``idle`` the reference pattern is abandoned: the
+smoother is fed the guard pose (so the switch is jerk-limited) with a ``double`` label; the
+reference is followed again once idle and its own label is ``double`` (the pattern is resumed
+-- or replaced by whatever the decision loop says then).
 
 Capture points are measured in the world and expressed in the planned world by the offset
 between the measured and the planned support feet (as the balance feedback does), after the
@@ -187,8 +186,8 @@ class StepRecovery:
             need += self.sc.trigger_margin_m
         elif self.state == "stepping":
             # after a recovery step's touchdown: the next step unless the capture point is
-            # well inside -- one just inside does not settle, and a late trigger comes when
-            # the robot already tips (survival then fails in holes of the impulse)
+            # chain_margin_m inside (> 0: one just inside may not settle, and a late trigger
+            # comes when the robot already tips: holes in the survived impulses)
             need = self.sc.chain_margin_m
         if min(m_now, m_ahead) >= need:
             return False

@@ -1,9 +1,11 @@
 """Chaining recovery steps (control/stepping.py, ``stepping.chain_margin_m``): after a recovery
-step's touchdown the robot steps again unless its capture point is well inside the new
-polygon. With the old rule (another step only once the capture point is outside by the trigger
-margin) a randomised robot of the 10-seed push table (seed 6) fell from a 2.4 N s forward push
-that it survives at 2.2 and at 2.6: its first step landed "captured" by plan, the robot did not
-settle, and the next trigger came 0.5 s later, when it already tipped. Real MuJoCo, placo, OSQP.
+step's touchdown the robot steps again unless its capture point is that far inside the new
+polygon. With the shipped value (-1 cm, the trigger margin: another step only once the capture
+point is outside) a randomised robot of the 10-seed push table (seed 6) falls from a 2.4 N s
+forward push that it survives at 2.2 and at 2.6: its first step lands "captured" by plan, the
+robot does not settle, and the next trigger comes 0.5 s later, when it already tips; with +1 cm
+it steps again at once and stays up. (+1 cm is not shipped: it costs a quarter of the mid-kick
+forward limit, 2.0 -> 1.47 N s.) Real MuJoCo, placo, OSQP.
 """
 
 from __future__ import annotations
@@ -31,9 +33,9 @@ def _push(chain_margin_m: float) -> dict:
 
 def test_a_step_that_lands_just_inside_is_followed_by_the_next_one() -> None:
     shipped = load_config().stepping
-    assert shipped.chain_margin_m > 0.0 > shipped.trigger_margin_m
-    now = _push(shipped.chain_margin_m)
-    assert not now["fell"] and now["recovery_triggers"] == 1 and now["recovery_steps"] >= 2
-    assert now["self_contacts"] == 0 and now["joint_limit_violations"] == 0
-    old = _push(shipped.trigger_margin_m)  # the old rule: only once it is outside
-    assert old["fell"] and old["recovery_triggers"] >= 2
+    assert shipped.chain_margin_m == shipped.trigger_margin_m  # the rule before the knob
+    eager = _push(0.01)
+    assert not eager["fell"] and eager["recovery_triggers"] == 1 and eager["recovery_steps"] >= 2
+    assert eager["self_contacts"] == 0 and eager["joint_limit_violations"] == 0
+    late = _push(shipped.chain_margin_m)  # another step only once it is outside
+    assert late["fell"] and late["recovery_triggers"] >= 2
