@@ -130,13 +130,13 @@ def varied_model(sweep: PushSweepSpec, seed: int) -> Callable[[mujoco.MjModel], 
     return hook
 
 
-def _window(cfg: ControllerConfig, pattern: str, duration: float, seed: int,
-            sweep: PushSweepSpec | None = None) -> tuple[float, float]:
+def _window(cfg: ControllerConfig, pattern: str, duration: float, seed: int = 0,
+            model_hook: Callable[[mujoco.MjModel], None] | None = None
+            ) -> tuple[float, float]:
     """(start, end) [s] of the first single-support phase of the pattern's run (else of the
-    demonstration); see :func:`push_window`."""
+    demonstration) on the simulated robot ``model_hook`` makes; see :func:`push_window`."""
     ref = pattern_reference(pattern, seed)
-    hook = None if sweep is None else varied_model(sweep, seed)
-    res = run_closed_loop(cfg, ref, 8.0, model_hook=hook)
+    res = run_closed_loop(cfg, ref, 8.0, model_hook=model_hook)
     rec = res.recorder
     single = np.flatnonzero(rec.phase[:rec.n] == PHASE_CODES["single"])
     if single.size:
@@ -153,17 +153,17 @@ def _window(cfg: ControllerConfig, pattern: str, duration: float, seed: int,
     return float(t0), float(t1)
 
 
-def push_window(cfg: ControllerConfig, pattern: str, duration: float, seed: int = 0) -> float:
+def push_window(cfg: ControllerConfig, pattern: str, duration: float) -> float:
     """Start time [s] of a ``duration`` [s] push centred in the first single-support phase of
-    ``pattern`` (:func:`pattern_reference` of ``seed``) under ``cfg``, on the WBC tick grid;
-    for a pattern without single support, centred in the demonstration. Found by running the
+    ``pattern`` (:func:`pattern_reference`, nominal) under ``cfg``, on the WBC tick grid; for a
+    pattern without single support, centred in the demonstration. Found by running the
     pattern once unpushed (the loop is deterministic, so a pushed run is the same up to the
-    push).
+    push). A varied seed's start: :func:`push_start`.
 
     Raises:
         ConfigError: the phase is shorter than the push.
     """
-    t0, t1 = _window(cfg, pattern, duration, seed)
+    t0, t1 = _window(cfg, pattern, duration)
     return round(0.5 * (t0 + t1 - duration) / cfg.wbc_dt) * cfg.wbc_dt
 
 
@@ -198,12 +198,10 @@ def push_start(cfg: ControllerConfig, sweep: PushSweepSpec, pattern: str | None,
     if pattern is None:
         if seed == 0:
             return sweep.push_time
-        t0, t1 = sweep.push_time, sweep.push_time + sweep.duration
-        lo, hi = 0.0, math.inf
+        start, lo, hi = sweep.push_time, 0.0, math.inf
     else:
-        t0, t1 = _window(cfg, pattern, sweep.duration, seed, sweep)
-        lo, hi = t0, t1 - sweep.duration
-    start = 0.5 * (t0 + t1 - sweep.duration)
+        t0, t1 = _window(cfg, pattern, sweep.duration, seed, varied_model(sweep, seed))
+        start, lo, hi = 0.5 * (t0 + t1 - sweep.duration), t0, t1 - sweep.duration
     if seed != 0:
         tag = zlib.crc32((pattern or STANDING).encode())
         off = float(np.random.default_rng([seed, tag]).uniform(-1.0, 1.0)) * sweep.jitter_s
@@ -275,9 +273,10 @@ def _first_fall(cfg: ControllerConfig, d: tuple[float, float, float], sweep: Pus
 
 
 def seed_summary(by_seed: dict[int, dict[str, float]]) -> dict[str, dict[str, float]]:
-    """``min``, ``median`` and ``max`` over the seeds of every key of the per-seed tables."""
-    keys = list(next(iter(by_seed.values())))
-    vals = {k: np.array([t[k] for t in by_seed.values()]) for k in keys}
+    """``min``, ``median`` and ``max`` over the seeds of every key of the per-seed tables (a
+    key missing from a seed's table: over the seeds that have it)."""
+    keys = list(dict.fromkeys(k for t in by_seed.values() for k in t))
+    vals = {k: np.array([t[k] for t in by_seed.values() if k in t]) for k in keys}
     return {stat: {k: float(f(v)) for k, v in vals.items()}
             for stat, f in (("min", np.min), ("median", np.median), ("max", np.max))}
 
@@ -286,8 +285,8 @@ def push_sweep_seeds(cfg: ControllerConfig, sweep: PushSweepSpec, *,
                      log: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     """:func:`push_sweep` for every seed of ``sweep.seeds``, one after the other (``mimetic
     sweep`` runs them as parallel Ray tasks). Returns ``by_seed`` {seed: table} and
-    :func:`seed_summary`'s ``min``, ``median``, ``max`` tables; ``min`` is the limit every
-    seed survived."""
+    :func:`seed_summary`'s ``min``, ``median``, ``max`` tables; ``min`` is the smallest of
+    the seeds' limits."""
     by_seed = {int(s): push_sweep(cfg, sweep, seed=int(s), log=log) for s in sweep.seeds}
     return {"by_seed": by_seed, **seed_summary(by_seed)}
 

@@ -129,10 +129,10 @@ class PushSweepSpec(Config):
                             doc="a varied run's push starts up to this much earlier or later")
     mass_scale: float = field(0.05, lo=0.0, hi=0.5, doc="a varied run scales each body's "
                               "mass and inertia by up to this fraction either way")
-    friction_scale: float = field(0.2, lo=0.0, hi=0.9, doc="... the sliding friction of every "
-                                  "geom (the same factor)")
-    servo_scale: float = field(0.1, lo=0.0, hi=0.9, doc="... the stiffness and damping of "
-                               "every position servo (one factor per servo)")
+    friction_scale: float = field(0.2, lo=0.0, hi=0.9, doc="a varied run scales the sliding "
+                                  "friction of every geom (one factor) by up to this fraction")
+    servo_scale: float = field(0.1, lo=0.0, hi=0.9, doc="a varied run scales each position "
+                               "servo's stiffness and damping by up to this fraction")
 
     def validate(self) -> tuple[str, str] | None:
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):

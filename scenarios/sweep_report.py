@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from matplotlib.figure import Figure
+from mimetic_scenarios.runner import seed_summary
 
 from mimetic.outputs import atomic_write_text
 
@@ -290,16 +291,14 @@ def push_seed_table(records: Sequence[dict[str, Any]], keys: Sequence[str]) -> s
     head = ["push [N s]"] + [
         ", ".join([*(f"{k}={value_text(v)}" for k, v in zip(keys, g[:-1], strict=True)),
                    f"{g[-1]} ({len(groups[g])} seeds)"]) for g in groups]
+    stats = [seed_summary({r["seed"]: {f: float(r["figures"][f]) for f in figs
+                                       if _numeric(r["figures"].get(f)) is not None}
+                           for r in rs}) for rs in groups.values()]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for f in figs:
         cells = [f[len("push_limit_"):-len("_Ns")]]
-        for rs in groups.values():
-            vals = sorted(x for r in rs if (x := _numeric(r["figures"].get(f))) is not None)
-            if not vals:
-                cells.append("-")
-                continue
-            n = len(vals)
-            med = vals[n // 2] if n % 2 else 0.5 * (vals[n // 2 - 1] + vals[n // 2])
-            cells.append(f"{vals[0]:.2f} / {med:.2f} / {vals[-1]:.2f}")
+        for st in stats:
+            cells.append(f"{st['min'][f]:.2f} / {st['median'][f]:.2f} / {st['max'][f]:.2f}"
+                         if f in st["min"] else "-")
         lines.append("| " + " | ".join(cells) + " |")
     return ("\npush limits over seeds (min / median / max):\n\n" + "\n".join(lines) + "\n")
