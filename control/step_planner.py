@@ -44,13 +44,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import osqp
 import qpsolvers
 import scipy.sparse as sp
 from mimetic_control.config import SteppingConfig
+from mimetic_control.footstep import Footstep, StepPlan, StepPlanError  # noqa: F401 - re-exported
 from mimetic_control.geometry import (  # noqa: F401 - nearest_in_polygon: re-exported
     convex_hull,
     foot_corners,
@@ -60,8 +60,6 @@ from mimetic_control.geometry import (  # noqa: F401 - nearest_in_polygon: re-ex
     reach_region,
     signed_margin,
 )
-
-from mimetic.errors import DataFormatError
 
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
 BACKENDS = ("osqp", "qpsolvers")
@@ -74,51 +72,6 @@ _P_ROWS = np.array([0, 1, 0, 1, 2])
 _P_PTR = np.array([0, 1, 2, 5])
 _NO_LOWER = np.full(4, -np.inf)
 OTHER_SIDE = {"left": "right", "right": "left"}
-
-
-class StepPlanError(DataFormatError):
-    """The step planner refused its input (non-finite state, unknown side, a step already
-    past its latest touchdown time) or its QP failed; ``field`` names the input."""
-
-
-@dataclass(frozen=True)
-class Footstep:
-    """One planned step (world frame): ``side`` lands at ``position`` (2,) [m] with ``yaw``
-    [rad], ``touchdown_s`` [s] after the planning instant (``duration_s`` after this step's
-    own start); ``capture_point`` (2,) [m] is the predicted capture point at touchdown and
-    ``margin_m`` its signed margin in the double-support polygon after touchdown (> 0 inside);
-    ``cost`` the QP's objective value."""
-
-    side: str
-    stance: str
-    position: np.ndarray
-    yaw: float
-    duration_s: float
-    touchdown_s: float
-    capture_point: np.ndarray
-    margin_m: float
-    cost: float = 0.0
-
-
-@dataclass(frozen=True)
-class StepPlan:
-    """The planner's answer: ``steps`` (at least one), ``captured`` (the last step's capture
-    point at least ``capture_margin_m`` inside), ``needs_more_steps`` (not captured within
-    ``max_steps``), ``residual`` (2,) [m] = capture point minus the last landing position at
-    the last touchdown, ``residual_m`` [m] = how far that capture point misses the required
-    region (0 when captured), ``solve_s`` [s] wall time of the planning."""
-
-    steps: tuple[Footstep, ...]
-    captured: bool
-    needs_more_steps: bool
-    residual: np.ndarray
-    residual_m: float
-    solve_s: float
-
-    @property
-    def first(self) -> Footstep:
-        """The step to take now."""
-        return self.steps[0]
 
 
 def _finite(name: str, value: object, n: int) -> np.ndarray:
@@ -175,6 +128,12 @@ class StepPlanner:
         self._ws.setup(sp.csc_matrix((px, _P_ROWS, _P_PTR), shape=(3, 3)), q, A,
                        np.concatenate((_NO_LOWER, np.zeros(3))),
                        np.concatenate((self._h, np.ones(3))), verbose=False, **_OSQP_SETTINGS)
+        # osqp >= 1: its compiled solver directly (the wrapper's update and solve add ~50 us of
+        # Python per call); the same C calls and answer. Other versions: the public API.
+        slv = getattr(self._ws, "_solver", None)
+        self._direct = slv if all(hasattr(slv, a) for a in (
+            "update_data_vec", "update_data_mat", "solve", "info", "solution")) else None
+        self._l_rows = np.maximum(_NO_LOWER, -1e30)  # the wrapper clips to -OSQP_INFTY
         self.last_solve_s = 0.0
         f = cfg.cop_fraction
         self._grow = f + (1.0 - f) * math.exp(self.omega * cfg.predict_s)
@@ -401,6 +360,14 @@ class StepPlanner:
                                           **_OSQP_SETTINGS)
             ok = bool(sol.found) and sol.x is not None
             x = None if sol.x is None else np.asarray(sol.x, dtype=float)
+        elif self._direct is not None:
+            slv = self._direct
+            slv.update_data_vec(q=q, l=np.concatenate((self._l_rows, lb)),
+                                u=np.concatenate((self._h, ub)))
+            slv.update_data_mat(P_x=px, P_i=None, A_x=None, A_i=None)
+            slv.solve()
+            ok = slv.info.status_val in _OSQP_OK
+            x = np.array(slv.solution.x, dtype=float)
         else:
             self._ws.update(Px=px, q=q, l=np.concatenate((_NO_LOWER, lb)),
                             u=np.concatenate((self._h, ub)))

@@ -307,3 +307,20 @@ def test_bad_input_is_a_clear_error() -> None:
         dataclasses.replace(CFG, cop_fraction=1.5)
     with pytest.raises(StepPlanError, match="backend"):
         StepPlanner(CFG, OMEGA, FOOT_HALF, backend="cvxopt")
+
+
+def test_the_compiled_solver_path_is_the_wrappers_answer_bit_for_bit() -> None:
+    """With osqp >= 1 the planner drives OSQP's compiled solver directly (no Python wrapper
+    per call); over random plans, one- and multi-step, it returns exactly what the public
+    ``OSQP.update`` / ``OSQP.solve`` path returns (the same C calls, in the same order)."""
+    fast = StepPlanner(CFG, OMEGA, FOOT_HALF)
+    assert fast._direct is not None  # osqp >= 1 is what pyproject installs
+    public = StepPlanner(CFG, OMEGA, FOOT_HALF)
+    public._direct = None
+    for stance, st, sw, xi in random_states(60, seed=3):
+        a = fast.plan(xi, stance, st, sw).steps
+        b = public.plan(xi, stance, st, sw).steps
+        assert len(a) == len(b)
+        for sa, sb in zip(a, b, strict=True):
+            assert np.array_equal(sa.position, sb.position)
+            assert sa.duration_s == sb.duration_s and sa.margin_m == sb.margin_m
