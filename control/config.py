@@ -187,7 +187,7 @@ class SteppingConfig(Config):
     max_steps: int = field(lo=1, hi=10, doc="recovery steps per push")
     chain_margin_m: float = field(lo=-0.1, hi=0.1, unit="m", doc="after a recovery "
                                   "step, another one unless the capture point is this far "
-                                  "inside the polygon (a recovery that started standing)")
+                                  "inside the polygon")
     cop_fraction: float = field(lo=0.0, hi=1.0, doc="stance CoP toward the capture point")
     capture_margin_m: float = field(lo=0.0, hi=0.05, unit="m")
     capture_blend: float = field(lo=0.0, hi=0.5)
@@ -208,8 +208,6 @@ class SteppingConfig(Config):
                                    "measured CoM is slower than this")
     return_wait_s: float = field(lo=0.0, hi=10.0, unit="s", doc="never that calm within this "
                                  "after return_delay_s: stay where the feet are")
-    chain_margin_single_m: float = field(-0.01, lo=-0.1, hi=0.1, unit="m", doc="the same "
-                                         "for a recovery that started on one foot (a kick)")
 
     def validate(self) -> tuple[str, str] | None:
         if self.step_time_max_s <= self.step_time_min_s:

@@ -80,7 +80,6 @@ class StepRecovery:
         self.t_state = 0.0
         self.holding = False
         self.taken = 0
-        self.started_single = False  # the recovery began on one foot (chain_margin_single_m)
         self.last_side: str | None = None
         self.plan: StepPlan | None = None
         self.xi_prev: tuple[float, float] | None = None
@@ -189,8 +188,7 @@ class StepRecovery:
             # after a recovery step's touchdown: the next step unless the capture point is
             # chain_margin_m inside (> 0: one just inside may not settle, and a late trigger
             # comes when the robot already tips: holes in the survived impulses)
-            need = (self.sc.chain_margin_single_m if self.started_single
-                    else self.sc.chain_margin_m)
+            need = self.sc.chain_margin_m
         if min(m_now, m_ahead) >= need:
             return False
         xi = np.array(ahead if m_ahead < m_now else (x, y))
@@ -238,7 +236,6 @@ class StepRecovery:
         if self.state != "stepping":
             self.triggers += 1
             self.taken = 0
-            self.started_single = len(sides) == 1
         self.taken += 1
         self.steps += 1
         self.last_side = step.side
