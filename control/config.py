@@ -188,6 +188,9 @@ class SteppingConfig(Config):
     chain_margin_m: float = field(lo=-0.1, hi=0.1, unit="m", doc="after a recovery "
                                   "step, another one unless the capture point is this far "
                                   "inside the polygon")
+    recovered_margin_m: float = field(lo=-0.1, hi=0.05, unit="m", doc="after a recovery, "
+                                      "the trigger margin while standing where the feet "
+                                      "landed")
     cop_fraction: float = field(lo=0.0, hi=1.0, doc="stance CoP toward the capture point")
     capture_margin_m: float = field(lo=0.0, hi=0.05, unit="m")
     capture_blend: float = field(lo=0.0, hi=0.5)

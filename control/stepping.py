@@ -179,10 +179,16 @@ class StepRecovery:
                 ahead = (x + vx * self.sc.predict_s, y + vy * self.sc.predict_s)
         m_now = pl.predicted_margin(x, y, poly)
         m_ahead = m_now if ahead == (x, y) else pl.predicted_margin(*ahead, poly)
-        # while settling back to guard the robot still moves: a capture point just past the
-        # edge is the ankles' (another trigger margin further out)
+        # during a step back to guard its own weight shift moves the capture point (another
+        # trigger margin further out); once recovered, recovered_margin_m (shipped: the
+        # trigger margin; a recovered robot often stands pitched on one sole's edge with the
+        # other foot unloaded, and with twice the margin the trigger came when it already
+        # tipped: about half the falls from forward / backward pushes <= 2.5 N s over 20
+        # randomised robots); after a recovery step's touchdown, chain_margin_m (below)
         need = self.sc.trigger_margin_m
-        if self.state in ("recovered", "returning"):
+        if self.state == "recovered":
+            need = self.sc.recovered_margin_m
+        elif self.state == "returning":
             need += self.sc.trigger_margin_m
         elif self.state == "stepping":
             # after a recovery step's touchdown: the next step unless the capture point is

@@ -98,6 +98,8 @@ stepping:                   # push recovery by stepping (mimetic_control.steppin
   max_steps: 3              # recovery steps per push
   chain_margin_m: -0.01     # [m] after a step, another unless the capture point is this far
                             # inside (0.01 closes some holes, but costs mid-kick pushes)
+  recovered_margin_m: -0.01 # [m] once recovered, the trigger margin (it was -0.02, twice:
+                            # a robot standing pitched on one sole fell before it stepped)
   cop_fraction: 0.5         # the stance CoP assumed this far toward the capture point
   capture_margin_m: 0.005   # captured: the capture point this far inside after touchdown
   capture_blend: 0.0        # 0: aim the capture point at the new foot (0.5: between the feet)
