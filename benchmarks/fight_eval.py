@@ -28,13 +28,13 @@ from typing import Any
 
 import numpy as np
 import ray
-from mimetic_control.config import load_config
+from mimetic_control.config import ControllerConfig
 from mimetic_control.loop import Push
-from mimetic_scenarios.build import make_pushes
+from mimetic_scenarios.build import controller_config, make_pushes
 from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.run import fight_model, run_fight
 from mimetic_scenarios.fight.session import push_summary
-from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
+from mimetic_scenarios.schema import SCENARIO_DIR, ScenarioSpec, load_scenario
 from mimetic_scenarios.sweep import ray_session
 
 from mimetic.errors import ConfigError
@@ -42,7 +42,7 @@ from mimetic.interaction.model import InteractionModel
 from mimetic.interaction.strategy import STRATEGIES
 from mimetic.outputs import write_json
 
-__all__ = ["evaluate", "format_table", "main"]
+__all__ = ["evaluate", "fight_setup", "format_table", "main"]
 
 #: per-fight figures kept in the JSON (``strategies.<name>.fights``), with each push's row
 FIGHT_FIELDS = ("fell", "fall_time_s", "self_contacts", "joint_limit_violations", "attacks",
@@ -51,9 +51,25 @@ FIGHT_FIELDS = ("fell", "fall_time_s", "self_contacts", "joint_limit_violations"
 
 
 def _fight(fight: FightSpec, seed: int, duration: float, model: InteractionModel,
-           pushes: list[Push]) -> dict[str, Any]:
+           pushes: list[Push], cfg: ControllerConfig) -> dict[str, Any]:
     """One fight in the closed loop (what a Ray task runs): its metrics."""
-    return run_fight(fight, seed, duration, load_config(), model=model, pushes=pushes).metrics
+    return run_fight(fight, seed, duration, cfg, model=model, pushes=pushes).metrics
+
+
+def fight_setup(scenario: str | Path | None, no_pushes: bool = False
+                ) -> tuple[ScenarioSpec, FightSpec, list[Push], ControllerConfig]:
+    """A fight scenario's spec, ``fight:`` block, pushes (none with ``no_pushes``) and
+    controller configuration (its ``controller:`` key; default ``virtual_fight.yaml``).
+
+    Raises:
+        ConfigError: the scenario has no ``fight:`` block.
+    """
+    path = SCENARIO_DIR / "virtual_fight.yaml" if scenario is None else Path(scenario)
+    spec = load_scenario(path)
+    if spec.fight is None:
+        raise ConfigError(f"{path} is not a fight scenario (no 'fight:' block)", field="fight")
+    pushes = [] if no_pushes else make_pushes(spec)
+    return spec, spec.fight, pushes, controller_config(spec, path)
 
 
 def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
@@ -64,12 +80,7 @@ def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
     strategy (``workers``: CPUs of a local Ray; ``address``: join a cluster instead;
     ``scenario``: a fight scenario YAML, default ``virtual_fight.yaml``, whose ``fight:``
     block and ``pushes:`` are used, the pushes dropped with ``no_pushes``)."""
-    path = SCENARIO_DIR / "virtual_fight.yaml" if scenario is None else Path(scenario)
-    spec = load_scenario(path)
-    fight = spec.fight
-    if fight is None:
-        raise ConfigError(f"{path} is not a fight scenario (no 'fight:' block)", field="fight")
-    pushes = [] if no_pushes else make_pushes(spec)
+    spec, fight, pushes, cfg = fight_setup(scenario, no_pushes)
     t0 = time.perf_counter()
     model = fight_model(fight) if model is None else model
     out: dict[str, Any] = {"scenario": spec.name, "seeds": seeds, "duration_s": duration,
@@ -78,8 +89,8 @@ def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
     with ray_session(address, workers):
         shared = ray.put(model)
         task = ray.remote(num_cpus=1)(_fight)
-        refs = {name: [task.remote(replace(fight, strategy=name), s, duration, shared, pushes)
-                       for s in range(seeds)] for name in strategies}
+        refs = {name: [task.remote(replace(fight, strategy=name), s, duration, shared, pushes,
+                                   cfg) for s in range(seeds)] for name in strategies}
         fights = {name: ray.get(r) for name, r in refs.items()}
     for name in strategies:
         rows = fights[name]

@@ -16,6 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from mimetic_benchmarks.fight_eval import fight_setup
 from mimetic_robot import model as robot_model
 from mimetic_scenarios.build import make_pushes
 from mimetic_scenarios.fight.run import fight_model
@@ -97,3 +98,15 @@ def test_pushed_fight_stays_up_and_the_push_lands(tmp_path: Path, model_dir: Pat
     assert first["com_dv_mps"] > 0.6 * impulse / mass  # it reached the robot
     assert first["recovery_steps"] >= 1 and m["recovery_triggers"] >= 1
     assert '"pushes": 1, "during_attack_or_reply": 1' in printed.out  # the summary line
+
+
+def test_fight_eval_runs_the_scenarios_controller(tmp_path: Path) -> None:
+    """``python -m mimetic_benchmarks.fight_eval --scenario F`` runs F's ``controller:`` (it
+    ran the packaged default whatever the scenario said)."""
+    p = _fight_yaml(tmp_path, "  - {time: 2.0, direction: forward, impulse: 1.0}\n")
+    p.write_text(p.read_text() + "controller: stepping_off\n")
+    spec, fight, pushes, cfg = fight_setup(p)
+    assert spec.name == "fight_push_test" and fight.strategy == "short_circuit"
+    assert not cfg.stepping.enabled and len(pushes) == 1
+    assert fight_setup(p, no_pushes=True)[2] == []
+    assert fight_setup(FIGHT_PUSH)[3].stepping.enabled  # fight_push.yaml: the default
