@@ -171,21 +171,27 @@ def survives_push(cfg: ControllerConfig, direction: tuple[float, float, float],
                   impulse: float, *, push_time: float = 1.0, duration: float = 0.1,
                   settle_s: float = 2.0, pattern: str | None = None, seed: int = 0,
                   model_hook: Callable[[mujoco.MjModel], None] | None = None,
-                  log: list[dict[str, Any]] | None = None) -> bool:
-    """True if the robot survives one trunk push (no fall within ``settle_s`` after it):
-    standing in guard, or -- ``pattern`` -- playing :func:`pattern_reference` of ``seed``;
+                  log: list[dict[str, Any]] | None = None, clean: bool = True) -> bool:
+    """True if the robot survives one trunk push: no fall within ``settle_s`` after it and,
+    with ``clean``, no self-contact, joint-limit violation or NaN in the run; standing in
+    guard, or -- ``pattern`` -- playing :func:`pattern_reference` of ``seed``;
     ``model_hook`` changes the simulated robot (:func:`varied_model`). ``log`` gets one
-    record per run (impulse [N s], push_time [s], survived, sim_s [s])."""
+    record per run (impulse [N s], push_time [s], survived, fell, self_contacts,
+    joint_limit_violations, nan_count, sim_s [s])."""
 
     push = Push(time=push_time, direction=direction, impulse=impulse, duration=duration)
     ref = ConstantReference(robot_model.STAND_POSE) if pattern is None else \
         pattern_reference(pattern, seed)
     res = run_closed_loop(cfg, ref, push_time + duration + settle_s, pushes=[push],
                           model_hook=model_hook)
-    ok = not res.metrics["fell"]
+    m = res.metrics
+    dirty = int(m["self_contacts"]) + int(m["joint_limit_violations"]) + int(m["nan_count"])
+    ok = not m["fell"] and not (clean and dirty)
     if log is not None:
         log.append({"impulse": float(impulse), "push_time": float(push_time), "survived": ok,
-                    "sim_s": float(res.metrics["sim_time_s"])})
+                    "fell": bool(m["fell"]), "self_contacts": int(m["self_contacts"]),
+                    "joint_limit_violations": int(m["joint_limit_violations"]),
+                    "nan_count": int(m["nan_count"]), "sim_s": float(m["sim_time_s"])})
     return ok
 
 
@@ -215,7 +221,8 @@ def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
     every seed of ``sweep.seeds``): by bisection in [0, max_impulse], or -- ``method:
     first_fall`` -- the last impulse survived below the first one that fell, pushing every
     ``tolerance`` from the smallest up (survival is not monotone in the impulse: a bisection
-    can step over a fall).
+    can step over a fall). Survived: :func:`survives_push` with ``sweep.clean`` (default: no
+    fall, no self-contact, no joint-limit violation, no NaN).
 
     For every entry of ``sweep.during``: ``stand`` pushes the standing robot at
     ``push_time``; a pattern (e.g. ``kick_left``) pushes it in the middle of the pattern's
@@ -238,7 +245,7 @@ def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
             runs: list[dict[str, Any]] = []
             kw = {"push_time": t_push, "duration": sweep.duration, "seed": seed,
                   "settle_s": sweep.settle_s, "pattern": pattern, "log": runs,
-                  "model_hook": varied_model(sweep, seed)}
+                  "model_hook": varied_model(sweep, seed), "clean": sweep.clean}
             out[key] = (_first_fall if sweep.method == "first_fall" else _bisect)(
                 cfg, d, sweep, kw)
             if log is not None:
@@ -301,7 +308,8 @@ def push_table_text(table: dict[str, float], duration: float) -> str:
         if during not in cols:
             cols.append(during)
         rows.setdefault(name, {})[during] = v
-    lines = [f"largest survived {duration:g} s trunk push [N s]",
+    lines = [f"largest survived {duration:g} s trunk push [N s] (survived: no fall and, "
+             "unless push_sweep.clean is false, no self-contact, limit violation or NaN)",
              f"{'direction':<15}" + "".join(f"{c:>12}" for c in cols)]
     for name, vals in rows.items():
         lines.append(f"{name:<15}" + "".join(

@@ -133,6 +133,8 @@ class PushSweepSpec(Config):
                                   "friction of every geom (one factor) by up to this fraction")
     servo_scale: float = field(0.1, lo=0.0, hi=0.9, doc="a varied run scales each position "
                                "servo's stiffness and damping by up to this fraction")
+    clean: bool = field(True, doc="a push counts as survived only without a fall, a "
+                        "self-contact, a joint-limit violation or a NaN (false: no fall)")
 
     def validate(self) -> tuple[str, str] | None:
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):

@@ -22,6 +22,7 @@ from mimetic_scenarios.runner import (
     push_table_text,
     push_window,
     run_scenario,
+    survives_push,
     varied_model,
 )
 from mimetic_scenarios.schema import PushSweepSpec, load_scenario, resolve_scenario_path
@@ -204,3 +205,18 @@ def test_first_fall_pushes_every_step_up_to_the_first_fall() -> None:
     assert 1.0 <= table["forward"] <= 1.5  # ~1.31 N s standing on the soles
     with pytest.raises(ConfigError, match=r"method.*unknown value 'scan'"):
         PushSweepSpec(method="scan")
+
+
+def test_a_survived_push_with_a_self_contact_is_not_clean() -> None:
+    """``push_sweep.clean`` (default true): a push the robot stands through while its limbs
+    touch does not count as survived. The nominal robot standing, 3.15 N s backward: no fall,
+    but self-contacts during the recovery steps."""
+    cfg = load_config()
+    log: list[dict[str, Any]] = []
+    backward = (-1.0, 0.0, 0.0)
+    assert survives_push(cfg, backward, 3.15625, log=log, clean=False)
+    assert not survives_push(cfg, backward, 3.15625, log=log)
+    assert [r["fell"] for r in log] == [False, False]
+    assert all(r["self_contacts"] > 0 for r in log)
+    assert [r["survived"] for r in log] == [True, False]
+    assert PushSweepSpec(directions=("forward",)).clean
