@@ -133,7 +133,9 @@ class StepPlanner:
         slv = getattr(self._ws, "_solver", None)
         self._direct = slv if all(hasattr(slv, a) for a in (
             "update_data_vec", "update_data_mat", "solve", "info", "solution")) else None
-        self._l_rows = np.maximum(_NO_LOWER, -1e30)  # the wrapper clips to -OSQP_INFTY
+        # what the wrapper's update would clip the bounds to (+-OSQP_INFTY)
+        self._l_rows = _NO_LOWER if self._direct is None else np.maximum(
+            _NO_LOWER, -float(self._ws.constant("OSQP_INFTY")))
         self.last_solve_s = 0.0
         f = cfg.cop_fraction
         self._grow = f + (1.0 - f) * math.exp(self.omega * cfg.predict_s)

@@ -8,7 +8,8 @@ swing foot, where and when it lands; the schedule takes it as a
 :class:`~mimetic_control.support.ScriptedStep` (swing foot released at once, no weight shift);
 at touchdown the capture point is checked again and another step taken while it is less than
 ``chain_margin_m`` inside (at most ``max_steps``; the default -1 cm: while it is outside) ->
-``recovered``: feet planted, CoM re-centred; after ``return_delay_s`` in double support, once
+``recovered``: feet planted, CoM re-centred, a new recovery once the capture point is less than
+``recovered_margin_m`` inside; after ``return_delay_s`` in double support, once
 the measured CoM moves slower than ``return_calm_mps``, the last stepped foot steps back to its
 guard placement relative to the other (a slow step with the usual weight shift;
 ``return_step``) -> ``returning`` -> ``idle`` (never that calm within ``return_wait_s`` more:

@@ -219,7 +219,7 @@ def push_sweep(cfg: ControllerConfig, sweep: PushSweepSpec, *, seed: int = 0,
                log: list[dict[str, Any]] | None = None) -> dict[str, float]:
     """Largest survived impulse [N s] per direction, for one seed (:func:`push_sweep_seeds`:
     every seed of ``sweep.seeds``): by bisection in [0, max_impulse], or -- ``method:
-    first_fall`` -- the last impulse survived below the first one that fell, pushing every
+    first_fall`` -- the last impulse survived below the first one that did not, pushing every
     ``tolerance`` from the smallest up (survival is not monotone in the impulse: a bisection
     can step over a fall). Survived: :func:`survives_push` with ``sweep.clean`` (default: no
     fall, no self-contact, no joint-limit violation, no NaN).

@@ -121,7 +121,8 @@ class PushSweepSpec(Config):
                         doc="bisect: bisection in [0, max_impulse] (assumes a larger push "
                             "never survives where a smaller one fell); first_fall: every "
                             "tolerance step from the smallest up, the limit the last one "
-                            "survived before the first fall (several times the runs)")
+                            "survived before the first failure (a fall or, with clean, an "
+                            "unclean run; several times the runs)")
     seeds: tuple[int, ...] = field((0,), lo=0, hi=2**31 - 1,
                                    doc="one bisection per seed: 0 the nominal run, any other "
                                        "a varied one (mimetic_scenarios.runner.push_sweep)")
