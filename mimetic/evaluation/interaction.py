@@ -28,7 +28,9 @@ Figures (``--json``), over the test recordings of known classes:
   (``RouteSettings.reply``, computed in the same run).
 - ``plain``: the plain classifiers the route is built from, per-class HMMs on the same
   observations: ``both`` (the two parties' observations side by side: compare with
-  ``accuracy``) and ``person`` (the actor's alone: compare with ``closed_loop``).
+  ``accuracy``) and ``person`` (the actor's alone: compare with ``closed_loop``);
+  ``both_floor`` and ``person_floor``: the same with the proto HMMs' variance floor of the
+  grid (:data:`PLAIN_VAR_FLOOR`).
 - ``baselines``: ``still``, ``mirror``, ``nearest``, ``class_mean`` replies with the same reply
   figures; ``class_mean`` uses the route's closed-loop recognition. ``nearest_recognition``:
   the class of the nearest training recording (a DTW 1-nearest-neighbour classifier of the
@@ -90,6 +92,11 @@ FRACTIONS = (0.25, 0.5, 0.75)
 #: recorded ones it learns from (without it a class's mean reply is taken for another class).
 REPLY_VAR_FLOOR = 0.05
 
+#: Relative variance floor of the plain classifiers ``plain.both_floor`` and
+#: ``plain.person_floor``: the route's grid value of ``proto_var_floor``, so that the route is
+#: compared with the plain classifier it is built from under the same regulariser too.
+PLAIN_VAR_FLOOR = 0.1
+
 Fold = tuple[str, Sequence[TwoPartyRecording], Sequence[TwoPartyRecording]]
 
 
@@ -147,6 +154,8 @@ def _test_one(rec: TwoPartyRecording, route: SymbolRoute, plain: dict[str, HMMCl
         "closed_loop_other": _at(lambda n: route.classify(alt_joint, n), T),
         "plain_both": _at(lambda n: plain["both"].predict(both, n), T),
         "plain_person": _at(lambda n: plain["person"].predict(person, n), T),
+        "plain_both_floor": _at(lambda n: plain["both_floor"].predict(both, n), T),
+        "plain_person_floor": _at(lambda n: plain["person_floor"].predict(person, n), T),
         "replies": rep, "real_reply_class": reply_clf.predict(real),
         "nearest": _at(lambda n: near_labels[-1 if n is None else n - 1], T),
     }
@@ -241,9 +250,10 @@ def evaluate_interaction(
                                   inner_folds=select_folds)
         known = set(route.classes)
 
-        plain = {"both": HMMClassifier(_by_class(train, _both_obs), S, st.n_iter),
-                 "person": HMMClassifier(_by_class(train, TwoPartyRecording.actor_obs), S,
-                                         st.n_iter)}
+        plain = {f"{k}{sfx}": HMMClassifier(_by_class(train, obs), S, st.n_iter,
+                                            rel_var_floor=fl)
+                 for k, obs in (("both", _both_obs), ("person", TwoPartyRecording.actor_obs))
+                 for sfx, fl in (("", 0.0), ("_floor", PLAIN_VAR_FLOOR))}
         reply_clf = HMMClassifier(_by_class(train, real_reply), S, st.n_iter,
                                   rel_var_floor=REPLY_VAR_FLOOR)
         cm = ClassMeanReply(train, st.gen_frames)
@@ -266,7 +276,8 @@ def evaluate_interaction(
     labels = sorted({r["label"] for r in rows} | {c for r in rows for c in (
         r["observed"]["1.0"], r["closed_loop"]["1.0"], r["closed_loop_other"]["1.0"],
         r["plain_both"]["1.0"],
-        r["plain_person"]["1.0"], r["nearest"]["1.0"])})
+        r["plain_person"]["1.0"], r["plain_both_floor"]["1.0"], r["plain_person_floor"]["1.0"],
+        r["nearest"]["1.0"])})
     obs = _recognition(rows, "observed", labels)
     sym = _reply_figures(rows, "symbol", labels)
     other = "point" if st.reply == "symbol" else "symbol"
@@ -287,8 +298,9 @@ def evaluate_interaction(
                       for c in labels if any(r["label"] == c for r in rows)},
         "confusion": obs["confusion"],
         "closed_loop": _recognition(rows, "closed_loop", labels),
-        "plain": {"both": _recognition(rows, "plain_both", labels),
-                  "person": _recognition(rows, "plain_person", labels)},
+        "plain": {k: _recognition(rows, f"plain_{k}", labels)
+                  for k in ("both", "person", "both_floor", "person_floor")},
+        "plain_var_floor": PLAIN_VAR_FLOOR,
         "baselines": {b: _reply_figures(rows, b, labels) for b in BASELINES},
         "nearest_recognition": _recognition(rows, "nearest", labels),
         "reply_classifier": {"accuracy_on_real": real_acc},

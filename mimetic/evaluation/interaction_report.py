@@ -40,6 +40,11 @@ def format_interaction_report(result: dict[str, Any], *, data: str = "") -> str:
         f"  plain HMMs, both parties      {_rec(result['plain']['both'])} |{no_rep}",
         f"  plain HMMs, person only       {_rec(result['plain']['person'])} |{no_rep}",
     ]
+    fl = result.get("plain_var_floor")
+    if "both_floor" in result["plain"]:
+        for k, name in (("both_floor", "both parties"), ("person_floor", "person only")):
+            lines.append(f"  plain HMMs, {name}, floor {fl}".ljust(31)
+                         + f"{_rec(result['plain'][k])} |{no_rep}")
     order = [b for b in BASELINES if b in result["baselines"]]
     for b, v in ((b, result["baselines"][b]) for b in order):
         rec = _rec(result["nearest_recognition"]) if b == "nearest" else no_rec

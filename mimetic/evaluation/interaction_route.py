@@ -108,6 +108,11 @@ class RouteSettings:
             module doc): ``"symbol"``: the reply patterns of the robot symbols mixed with the
             meta generation's weights of their classes; ``"point"``: the robot's proto
             generation at the robot half ``x_R*`` of the meta pattern.
+        proto_var_floor: relative variance floor of the proto HMMs (the person's and the
+            robot's symbols and their cross-fits): each state's variance is kept at least this
+            fraction of the per-dimension variance of the symbol's training data (0: only the
+            absolute 1e-4 floor). A regulariser against over-confident states learned from
+            a few people.
     """
 
     n_states: int | None = None
@@ -121,6 +126,7 @@ class RouteSettings:
     inner_folds: int = 5
     gen_frames: int = 60
     reply: str = "symbol"
+    proto_var_floor: float = 0.0
 
     def __post_init__(self) -> None:
         if self.reply not in REPLY_MODES:
@@ -218,7 +224,8 @@ def proto_spaces(train: Sequence[TwoPartyRecording], settings: RouteSettings
     def space(obs: str) -> ProtoSymbolSpace:
         data = {c: [getattr(r, obs)() for r in train if r.label == c] for c in classes}
         return ProtoSymbolSpace.fit(data, dt=float(train[0].dt), n_states=st.n_states,
-                                    n_dims=len(classes) - 1, n_iter=st.n_iter)
+                                    n_dims=len(classes) - 1, n_iter=st.n_iter,
+                                    rel_var_floor=st.proto_var_floor)
 
     return space("actor_obs"), space("reactor_obs")
 
@@ -240,7 +247,8 @@ def crossfit_logliks(train: Sequence[TwoPartyRecording], P: ProtoSymbolSpace,
         rest = [r for i, r in enumerate(train) if i not in set(held)]
         have = sorted({r.label for r in rest})
         bP, bR = (HMMClassifier({c: [getattr(r, obs)() for r in rest if r.label == c]
-                                 for c in have}, st.n_states, st.n_iter).bank
+                                 for c in have}, st.n_states, st.n_iter,
+                                rel_var_floor=st.proto_var_floor).bank
                   for obs in ("actor_obs", "reactor_obs"))
         cols = [classes.index(c) for c in have]
         for i in held:

@@ -5,7 +5,9 @@
 
 1. fits the two proto spaces and the cross-fitted causal log-likelihoods of every training
    recording (:func:`~mimetic.evaluation.interaction_route.crossfit_logliks`: each recording
-   recognised by symbols trained without its group) for every candidate window length;
+   recognised by symbols trained without its group) for every candidate window length, once
+   per distinct proto-level setting (:data:`PROTO_KEYS`: the proto HMMs' states,
+   iterations, cross-fit groups and variance floor);
 2. scores every candidate of the grid (:data:`DEFAULT_GRID`, fixed before any test was run)
    by an inner cross-validation over the training groups (``inner_folds`` folds of whole
    recording groups, round robin): the meta HMMs of the candidate (as :meth:`MetaSpace.fit`
@@ -26,6 +28,18 @@
 The held inner fold's points come from symbols trained without its recording group, but the
 other inner folds' points were recognised by symbols that saw it: a mild optimism *inside*
 the training folds, the same for every candidate; the outer test fold enters nothing.
+
+**How the grid grew.** The first six candidates were fixed before the first full SBU run.
+That run's selection (and the one after it) missed issue 12's targets by one recording each
+(0.916 / 0.876 at 50 %). The two ``proto_var_floor`` candidates were then added from a
+development script that scored *inner* cross-validation only (the procedure above, on each
+fold's training sets; no outer test recording scored): summed over the 21 folds' training
+sides, the inner hits of temperature 9 went from 7998 to 8100 with a floor of 0.1 (0.02:
+8004, 0.05: 8066, 0.2: 8090, 0.4: 8069). Tried the same way and not added (inner hits at
+temperature 9 or the defaults, whichever was higher): mirror-image (left/right) copies of the
+training recordings 7991, relation features alone 7765, proto states 4 or 10 with the floor
+8096 / 8110, 20 Baum-Welch iterations 8088, a meta variance floor of 0.02-0.2 instead of 0.05
+at most 8096.
 """
 
 from __future__ import annotations
@@ -52,8 +66,8 @@ from mimetic.symbols.hmm import LeftRightHMM
 from mimetic.symbols.hmm_bank import HMMBank
 from mimetic.symbols.space import ProtoSymbolSpace
 
-__all__ = ["DEFAULT_GRID", "EXTEND_AXES", "EXTEND_STEPS", "SELECT_FOLDS", "candidates",
-           "edge_step", "inner_score", "select_route"]
+__all__ = ["DEFAULT_GRID", "EXTEND_AXES", "EXTEND_STEPS", "PROTO_KEYS", "SELECT_FOLDS",
+           "candidates", "edge_step", "inner_score", "select_route"]
 
 #: The candidates, as changes to :class:`RouteSettings` (first: the defaults), one setting at
 #: a time: every setting of the route that the previous release had chosen on development
@@ -61,11 +75,19 @@ __all__ = ["DEFAULT_GRID", "EXTEND_AXES", "EXTEND_STEPS", "SELECT_FOLDS", "candi
 #: proto recognition window (``span_frames`` 4 or 8 frames: 0.27 or 0.53 s at SBU's 15 fps),
 #: the resolution of the meta patterns (``meta_states`` 4 or 8), the softmax temperature of
 #: the proto recognition (1, 3 or 9 nats/frame: sharper or softer points) and the weight of
-#: the robot's half in the joint trajectory (``robot_scale`` 0.3 or 1).
+#: the robot's half in the joint trajectory (``robot_scale`` 0.3 or 1). Then the proto HMMs'
+#: relative variance floor (``proto_var_floor`` 0.1, alone and with temperature 9): added
+#: after the release whose full run missed issue 12's targets by one recording each, on
+#: inner cross-validation scores alone (module doc of :mod:`.interaction_select`, "How the
+#: grid grew").
 DEFAULT_GRID: tuple[dict[str, Any], ...] = (
     {}, {"span_frames": 8}, {"meta_states": 8}, {"temperature": 1.0}, {"temperature": 9.0},
-    {"robot_scale": 1.0},
+    {"robot_scale": 1.0}, {"proto_var_floor": 0.1},
+    {"proto_var_floor": 0.1, "temperature": 9.0},
 )
+#: The settings that change the proto spaces themselves: candidates that differ in them get
+#: their own proto spaces and cross-fits (the others share them).
+PROTO_KEYS = ("n_states", "n_iter", "inner_folds", "proto_var_floor")
 #: Inner folds (of whole recording groups) of the selection.
 SELECT_FOLDS = 3
 #: The continuous settings along which a winner at the grid's edge is followed (step 4).
@@ -150,16 +172,28 @@ def select_route(train: Sequence[TwoPartyRecording], base: RouteSettings,
     """
     st = with_states(base, train)
     cands = candidates(st, grid or ({},))
-    P, R = proto_spaces(train, st)
-    lls = crossfit_logliks(train, P, R, st, spans=[c.span_frames for c in cands])
-    assert isinstance(lls, dict)
+    # one pair of proto spaces and one cross-fit per distinct proto-level setting
+    fits: dict[tuple[Any, ...], tuple[ProtoSymbolSpace, ProtoSymbolSpace, dict[int, CrossFit]]]
+    fits = {}
+
+    def fit_of(c: RouteSettings) -> tuple[ProtoSymbolSpace, ProtoSymbolSpace, CrossFit]:
+        key = tuple(getattr(c, k) for k in PROTO_KEYS)
+        if key not in fits:
+            spans = [d.span_frames for d in cands
+                     if tuple(getattr(d, k) for k in PROTO_KEYS) == key]
+            P, R = proto_spaces(train, c)
+            lls = crossfit_logliks(train, P, R, c, spans=spans)
+            assert isinstance(lls, dict)
+            fits[key] = (P, R, lls)
+        P, R, lls = fits[key]
+        return P, R, lls[c.span_frames]
+
     keys = sorted({k for g in grid for k in g})
     scores: list[dict[str, Any]] = []
     if len(cands) > 1:
         folds = inner_groups(train, inner_folds)
         for g, c in zip(grid, cands, strict=True):
-            scores.append({"candidate": dict(g),
-                           **inner_score(train, P, R, lls[c.span_frames], c, folds)})
+            scores.append({"candidate": dict(g), **inner_score(train, *fit_of(c), c, folds)})
         best = int(np.argmax([s["hits"] for s in scores]))  # the first of equal scores
         seen = list(grid)
         for _ in range(EXTEND_STEPS):
@@ -169,15 +203,14 @@ def select_route(train: Sequence[TwoPartyRecording], base: RouteSettings,
             seen.append(nxt)
             cands.append(replace(st, **nxt))
             scores.append({"candidate": nxt, "extended": True,
-                           **inner_score(train, P, R, lls[cands[-1].span_frames], cands[-1],
-                                       folds)})
+                           **inner_score(train, *fit_of(cands[-1]), cands[-1], folds)})
             if scores[-1]["hits"] <= scores[best]["hits"]:
                 break
             best = len(scores) - 1
     else:
         best = 0
     chosen = cands[best]
-    route = SymbolRoute.from_crossfit(train, P, R, lls[chosen.span_frames], chosen, rng)
+    route = SymbolRoute.from_crossfit(train, *fit_of(chosen), chosen, rng)
     report = {"selected": {k: chosen.to_dict()[k] for k in keys}, "index": best,
               "scores": scores, "inner_folds": inner_folds if len(cands) > 1 else 0}
     return route, report
