@@ -298,3 +298,32 @@ def test_a_winner_at_the_grid_edge_is_followed_outward():
     assert edge_step(base, grid, {"meta_states": 8}) is None
     assert edge_step(base, grid, {}) is None
     assert edge_step(base, grid, {"temperature": 9.0, "robot_scale": 1.0}) is None
+
+
+def test_the_proto_variance_floor_reaches_the_route_and_gets_its_own_proto_spaces():
+    rng = np.random.default_rng(12)
+    train = [_synthetic_recording(rng, c, f"g{g}", k)
+             for g in range(4) for c in range(3) for k in range(2)]
+    st = RouteSettings(n_states=4)
+    # the default grid holds the floor, alone and with the softer temperature
+    assert {"proto_var_floor": 0.1} in DEFAULT_GRID
+    assert {"proto_var_floor": 0.1, "temperature": 9.0} in DEFAULT_GRID
+
+    def floor_ratio(route: SymbolRoute) -> float:
+        """Smallest state variance over the class data's variance, per dimension."""
+        out = []
+        for space, obs in ((route.person, "actor_obs"), (route.robot, "reactor_obs")):
+            for name, m in zip(space.names, space.models, strict=True):
+                v = np.vstack([getattr(r, obs)() for r in train if r.label == name]).var(0)
+                out.append((m.vars_ / v).min())
+        return float(min(out))
+
+    floored, rep = select_route(train, st, np.random.default_rng(0),
+                                grid=[{"proto_var_floor": 0.5}])
+    assert floor_ratio(floored) >= 0.5 - 1e-9 and rep["proto_fits"] == 1
+    plain, rep = select_route(train, st, np.random.default_rng(0), grid=[{}])
+    assert floor_ratio(plain) < 0.5
+    # candidates differing only in the floor are scored on their own proto spaces
+    _, rep = select_route(train, st, np.random.default_rng(0),
+                          grid=[{}, {"temperature": 9.0}, {"proto_var_floor": 0.5}])
+    assert rep["proto_fits"] == 2 and len(rep["scores"]) >= 3

@@ -75,15 +75,19 @@ __all__ = ["DEFAULT_GRID", "EXTEND_AXES", "EXTEND_STEPS", "PROTO_KEYS", "SELECT_
 #: proto recognition window (``span_frames`` 4 or 8 frames: 0.27 or 0.53 s at SBU's 15 fps),
 #: the resolution of the meta patterns (``meta_states`` 4 or 8), the softmax temperature of
 #: the proto recognition (1, 3 or 9 nats/frame: sharper or softer points) and the weight of
-#: the robot's half in the joint trajectory (``robot_scale`` 0.3 or 1). Then the proto HMMs'
-#: relative variance floor (``proto_var_floor`` 0.1, alone and with temperature 9): added
-#: after the release whose full run missed issue 12's targets by one recording each, on
-#: inner cross-validation scores alone (module doc of :mod:`.interaction_select`, "How the
-#: grid grew").
+#: the robot's half in the joint trajectory (``robot_scale`` 0.3 or 1). Then, added later
+#: on inner cross-validation scores alone (module doc, "How the grid grew"): the proto HMMs'
+#: relative variance floor (``proto_var_floor`` 0.1, alone and with temperature 9), and
+#: shorter proto windows (``span_frames`` 2 and 1 frames, alone and with the floor and
+#: temperature 9; 1 frame: each frame's point from its own pose likelihood, the time
+#: structure left to the meta HMMs).
 DEFAULT_GRID: tuple[dict[str, Any], ...] = (
     {}, {"span_frames": 8}, {"meta_states": 8}, {"temperature": 1.0}, {"temperature": 9.0},
     {"robot_scale": 1.0}, {"proto_var_floor": 0.1},
     {"proto_var_floor": 0.1, "temperature": 9.0},
+    {"span_frames": 2}, {"span_frames": 1},
+    {"span_frames": 2, "proto_var_floor": 0.1, "temperature": 9.0},
+    {"span_frames": 1, "proto_var_floor": 0.1, "temperature": 9.0},
 )
 #: The settings that change the proto spaces themselves: candidates that differ in them get
 #: their own proto spaces and cross-fits (the others share them).
@@ -168,7 +172,8 @@ def select_route(train: Sequence[TwoPartyRecording], base: RouteSettings,
 
     Returns:
         ``(route, report)``; ``report``: ``selected`` (the chosen values of the grid's
-        settings), ``index`` in the grid, ``scores`` (per candidate), ``inner_folds``.
+        settings), ``index`` in the grid, ``scores`` (per candidate), ``inner_folds``,
+        ``proto_fits`` (distinct proto spaces fitted: one per proto-level setting).
     """
     st = with_states(base, train)
     cands = candidates(st, grid or ({},))
@@ -212,5 +217,6 @@ def select_route(train: Sequence[TwoPartyRecording], base: RouteSettings,
     chosen = cands[best]
     route = SymbolRoute.from_crossfit(train, *fit_of(chosen), chosen, rng)
     report = {"selected": {k: chosen.to_dict()[k] for k in keys}, "index": best,
+              "proto_fits": len(fits),
               "scores": scores, "inner_folds": inner_folds if len(cands) > 1 else 0}
     return route, report
