@@ -17,7 +17,12 @@ from mimetic.cli import main as cli_main
 from mimetic.errors import ConfigError, DataFormatError
 from mimetic.evaluation.interaction import evaluate_interaction, folds_by_group
 from mimetic.evaluation.interaction_reply import dtw_rms
-from mimetic.evaluation.interaction_route import RouteSettings, SymbolRoute, with_states
+from mimetic.evaluation.interaction_route import (
+    RouteSettings,
+    SymbolRoute,
+    causal_loglik,
+    with_states,
+)
 from mimetic.evaluation.interaction_select import (
     DEFAULT_GRID,
     EXTEND_AXES,
@@ -327,3 +332,18 @@ def test_the_proto_variance_floor_reaches_the_route_and_gets_its_own_proto_space
     _, rep = select_route(train, st, np.random.default_rng(0),
                           grid=[{}, {"temperature": 9.0}, {"proto_var_floor": 0.5}])
     assert rep["proto_fits"] == 2 and len(rep["scores"]) >= 3
+
+
+def test_a_one_frame_window_scores_each_frame_alone():
+    rng = np.random.default_rng(13)
+    train = [_synthetic_recording(rng, c, f"g{g}", k)
+             for g in range(2) for c in range(3) for k in range(2)]
+    route = SymbolRoute.fit(train, RouteSettings(n_states=4, span_frames=1),
+                            np.random.default_rng(0))
+    x = train[0].actor_obs()
+    ll = causal_loglik(route.person.bank, x, 1)
+    want = np.stack([route.person.bank.score(x[t:t + 1], free_start=True)
+                     for t in range(len(x))])
+    assert np.allclose(ll, want)
+    # and a longer window is not the same thing
+    assert not np.allclose(causal_loglik(route.person.bank, x, 4), want)

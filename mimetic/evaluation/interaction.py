@@ -38,14 +38,15 @@ Figures (``--json``), over the test recordings of known classes:
 - ``sequences``: every test recording's predictions and reply figures; ``unknown``: the
   recordings of classes training does not know, with what each was taken for.
 
-**Settings.** Nothing is tuned on a test fold. Per fold, the route's window, meta states,
-softmax temperature and robot weight are chosen among a small grid fixed before the test
-(:data:`~mimetic.evaluation.interaction_select.DEFAULT_GRID`) by cross-validation inside the
-training recordings (:func:`~mimetic.evaluation.interaction_select.select_route`); the
-choice of every fold is reported (``per_fold[i].selected``, ``scores``; ``selection``). The
-other settings are fixed rules: ``n_states`` by :func:`auto_states`, 10 Baum-Welch
-iterations, a 5-fold cross-fit of the training points, 60-frame patterns, the reply
-classifier's 5 % variance floor.
+**Settings.** No fold's choice uses its test set. Per fold, the route's window, meta states,
+softmax temperature, robot weight and proto variance floor are chosen among a grid
+(:data:`~mimetic.evaluation.interaction_select.DEFAULT_GRID`; how it grew, and what of it was
+fixed before the first test: that module's doc) by cross-validation inside the training
+recordings (:func:`~mimetic.evaluation.interaction_select.select_route`); the choice of every
+fold is reported (``per_fold[i].selected``, ``scores``; ``selection``). The other settings
+are fixed rules: ``n_states`` by :func:`auto_states`, 10 Baum-Welch iterations, a 5-fold
+cross-fit of the training points, 60-frame patterns, the reply classifier's 5 % variance
+floor.
 """
 
 from __future__ import annotations

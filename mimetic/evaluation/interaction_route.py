@@ -87,14 +87,16 @@ REPLY_MODES = ("symbol", "point")
 @dataclass(frozen=True)
 class RouteSettings:
     """Settings of the symbol route and the plain classifiers. ``mimetic eval interaction``
-    chooses ``span_frames``, ``meta_states``, ``temperature`` and ``robot_scale`` per fold
-    inside the training folds (:mod:`.interaction_select`); the others are fixed rules.
+    chooses ``span_frames``, ``meta_states``, ``temperature``, ``robot_scale`` and
+    ``proto_var_floor`` per fold inside the training folds (:mod:`.interaction_select`); the
+    others are fixed rules.
 
     Attributes:
         n_states: proto HMM states (None: ``min(20, max(2, median length // 3))``, the rule of
             ``mimetic eval symbols``; 7 for SBU). The plain classifiers use the same.
         n_iter: Baum-Welch iterations.
-        span_frames: proto recognition window [frames] (SBU at 15 fps: 4 = 0.27 s).
+        span_frames: proto recognition window [frames] (SBU at 15 fps: 4 = 0.27 s; 1: each
+            frame's own pose likelihood, the time structure left to the meta HMMs).
         temperature: softmax temperature of the proto recognitions [nats/frame].
         meta_states: meta HMM states. meta_dims: meta space dimension (MDS).
         meta_temperature: softmax temperature of the meta recognition [nats/frame].

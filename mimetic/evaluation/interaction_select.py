@@ -31,15 +31,24 @@ the training folds, the same for every candidate; the outer test fold enters not
 
 **How the grid grew.** The first six candidates were fixed before the first full SBU run.
 That run's selection (and the one after it) missed issue 12's targets by one recording each
-(0.916 / 0.876 at 50 %). The two ``proto_var_floor`` candidates were then added from a
-development script that scored *inner* cross-validation only (the procedure above, on each
-fold's training sets; no outer test recording scored): summed over the 21 folds' training
-sides, the inner hits of temperature 9 went from 7998 to 8100 with a floor of 0.1 (0.02:
-8004, 0.05: 8066, 0.2: 8090, 0.4: 8069). Tried the same way and not added (inner hits at
-temperature 9 or the defaults, whichever was higher): mirror-image (left/right) copies of the
-training recordings 7991, relation features alone 7765, proto states 4 or 10 with the floor
-8096 / 8110, 20 Baum-Welch iterations 8088, a meta variance floor of 0.02-0.2 instead of 0.05
-at most 8096.
+(0.916 / 0.876 at 50 %). Candidates were then added from a development script that scores
+*inner* cross-validation only (the procedure above, on each fold's training sets; no outer
+test recording is scored), summed over the 21 folds' training sides. Those training sides
+together hold every recording, so the grid is not independent of the data, though no fold's
+choice ever saw its own test set. Inner hits (whole + first half, of 9000):
+
+- the proto variance floor, at temperature 9: 7998 without, 8100 with 0.1 (0.02: 8004,
+  0.05: 8066, 0.2: 8090, 0.4: 8069). The full run with the two floor candidates gave 0.938
+  whole and 0.871 at 50 %, still short at 50 %;
+- then shorter windows, with the floor and temperature 9: 4 frames 8101 (inner 0.930 whole /
+  0.870 first half), 3 frames 8142 (0.929 / 0.880), 2 frames 8199 (0.931 / 0.891), 1 frame
+  8258 (0.935 / 0.900); 6 frames 7980. Without the floor, 3 frames 8069.
+
+Tried the same way and not added (inner hits at temperature 9, or the defaults where
+higher): mirror-image (left/right) copies of the training recordings 7991, relation features
+alone 7765, proto states 4 or 10 with the floor 8096 / 8110, 20 Baum-Welch iterations 8088, a
+meta variance floor of 0.02-0.2 instead of 0.05 at most 8096, meta states 3 or 6 and robot
+weights 0.15 or 0.6 with 3-frame windows 8087-8150, temperatures 5, 15 or 27 at most 8109.
 """
 
 from __future__ import annotations
