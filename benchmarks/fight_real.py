@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import ray
 from mimetic_control.config import ControllerConfig, load_config
 from mimetic_robot.body_points import BodyPoints
 from mimetic_scenarios.fight.clips import (
@@ -63,13 +64,14 @@ from mimetic_scenarios.fight.real import (
 from mimetic_scenarios.fight.run import run_fight
 from mimetic_scenarios.fight.session import check_model_folder, progress_bar
 from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
+from mimetic_scenarios.sweep import ray_session
 
 from mimetic.config import to_dict
 from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
 from mimetic.outputs import write_json
 
-__all__ = ["fight_spec", "run_episode", "evaluate", "evaluate_clips", "summarise",
+__all__ = ["fight_spec", "run_episode", "subject_rows", "evaluate", "evaluate_clips", "summarise",
            "format_tables", "main"]
 
 _STABILITY = ("falls", "self_contacts", "joint_limit_violations", "nan_count",
@@ -153,10 +155,38 @@ def _confusion(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "matrix": [[cnt[(c, k)] for k in cols] for c in classes]}
 
 
+def subject_rows(subj: str, strikes: Sequence[Any], idles: Sequence[Any], cfg: RealFightConfig,
+                 spec: FightSpec, max_per_subject: int | None = None,
+                 tell: Callable[[int, int], None] | None = None
+                 ) -> tuple[list[dict[str, Any]], float]:
+    """One fold: train without ``subj``, then fight each of its strikes (one Ray task).
+
+    Returns:
+        ``(rows, train_s)``: one row per episode (:func:`run_episode`), training time [s].
+    """
+    t1 = time.perf_counter()
+    model = train_real_model([s for s in strikes if s.subject != subj],
+                             [s for s in idles if s.subject != subj], cfg)
+    train_s = round(time.perf_counter() - t1, 1)
+    test = [s for s in strikes if s.subject == subj]
+    if max_per_subject is not None and len(test) > max_per_subject:
+        pick = np.linspace(0, len(test) - 1, max_per_subject).round().astype(int)
+        test = [test[k] for k in pick]
+    ctrl, body = load_config(), BodyPoints()
+    rows = []
+    for j, seg in enumerate(test):
+        if tell is not None:
+            tell(j, len(test))
+        ep = strike_episode(seg, lead_s=cfg.lead_s, answer_s=cfg.answer_s, body=body)
+        rows.append(run_episode(model, ep, spec, ctrl))
+    return rows, train_s
+
+
 def evaluate(data: str | Path, *, cfg: RealFightConfig | None = None,
              spec: FightSpec | None = None, subjects: Sequence[str] | None = None,
              max_per_subject: int | None = None, cache: bool = True,
-             progress: Callable[[str, float], None] | None = None) -> dict[str, Any]:
+             progress: Callable[[str, float], None] | None = None,
+             workers: int | None = None, address: str | None = None) -> dict[str, Any]:
     """Leave-one-subject-out fights (module doc).
 
     Args:
@@ -168,6 +198,9 @@ def evaluate(data: str | Path, *, cfg: RealFightConfig | None = None,
             spread over the subject's strikes.
         cache: use the retargeting cache.
         progress: ``f(stage, fraction done)``.
+        workers, address: run the folds as Ray tasks, one per held-out subject, on a local
+            Ray of ``workers`` CPUs or on the cluster at ``address`` (both None: in this
+            process, one after the other). The rows are the same either way.
     """
     cfg = RealFightConfig() if cfg is None else cfg
     spec = fight_spec() if spec is None else spec
@@ -183,25 +216,28 @@ def evaluate(data: str | Path, *, cfg: RealFightConfig | None = None,
     if unknown:
         raise ConfigError(f"unknown subjects {unknown}: the data has {', '.join(every)}",
                           field="subjects")
-    ctrl = load_config()
-    body = BodyPoints()
-    rows: list[dict[str, Any]] = []
-    train_s: dict[str, float] = {}
-    for i, subj in enumerate(chosen):
-        frac = i / len(chosen)
-        tell(f"{subj}: training", frac)
-        t1 = time.perf_counter()
-        model = train_real_model([s for s in strikes if s.subject != subj],
-                                 [s for s in idles if s.subject != subj], cfg)
-        train_s[subj] = round(time.perf_counter() - t1, 1)
-        test = [s for s in strikes if s.subject == subj]
-        if max_per_subject is not None and len(test) > max_per_subject:
-            pick = np.linspace(0, len(test) - 1, max_per_subject).round().astype(int)
-            test = [test[k] for k in pick]
-        for j, seg in enumerate(test):
-            tell(f"{subj}: strike {j + 1}/{len(test)}", frac + (j + 1) / len(test) / len(chosen))
-            ep = strike_episode(seg, lead_s=cfg.lead_s, answer_s=cfg.answer_s, body=body)
-            rows.append(run_episode(model, ep, spec, ctrl))
+    folds: list[tuple[list[dict[str, Any]], float]] = []
+    if workers is None and address is None:
+        for i, subj in enumerate(chosen):
+            tell(f"{subj}: training", i / len(chosen))
+            folds.append(subject_rows(subj, strikes, idles, cfg, spec, max_per_subject,
+                                      lambda j, n, i=i, subj=subj: tell(
+                                          f"{subj}: strike {j + 1}/{n}",
+                                          (i + (j + 1) / n) / len(chosen))))
+    else:
+        with ray_session(address, workers):
+            task = ray.remote(num_cpus=1)(subject_rows)
+            s_ref, i_ref = ray.put(strikes), ray.put(idles)
+            refs = [task.remote(subj, s_ref, i_ref, cfg, spec, max_per_subject)
+                    for subj in chosen]
+            pending = list(refs)
+            while pending:
+                _, pending = ray.wait(pending, num_returns=1)
+                tell(f"{len(chosen) - len(pending)}/{len(chosen)} subjects",
+                     1.0 - len(pending) / len(chosen))
+            folds = ray.get(refs)
+    rows = [r for fold_rows, _ in folds for r in fold_rows]
+    train_s = {subj: t for subj, (_, t) in zip(chosen, folds, strict=True)}
     tell("done", 1.0)
     out = summarise(rows)
     out.update({
@@ -374,7 +410,8 @@ def main(args: argparse.Namespace) -> int:
     else:
         r = evaluate(args.data, cfg=cfg, subjects=getattr(args, "subjects", None),
                      max_per_subject=getattr(args, "max_per_subject", None), cache=cache,
-                     progress=progress_bar)
+                     progress=progress_bar, workers=getattr(args, "workers", None),
+                     address=getattr(args, "address", None))
     print(format_tables(r))
     print(f"({r['episodes']} strikes, {r['sim_s']:.0f} s simulated; wall {r['wall_s']:.0f} s)",
           file=sys.stderr)

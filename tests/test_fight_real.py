@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mimetic_benchmarks.fight_real import fight_spec, main, run_episode
+from mimetic_benchmarks.fight_real import evaluate, fight_spec, main, run_episode
 from mimetic_control.config import load_config
 from mimetic_robot.model import STAND_POSE
 from mimetic_scenarios.fight.clips import CROSS_DATASET
@@ -217,6 +217,13 @@ def test_eval_fight_command_writes_the_report(dataset: Callable[[str], Path],
     assert sum(map(sum, c["matrix"])) == 4 and set(c["rows"]) == {"right_punch", "left_punch"}
     assert r["falls"] == 0 and r["nan_count"] == 0
     assert r["settings"]["real"]["meta_lock_s"] == RealFightConfig().meta_lock_s
+    # the folds as Ray tasks (one per held-out subject) give the same episodes
+    keys = ("subject", "strike", "reply", "counter", "latency_s", "hit", "fell",
+            "self_contacts", "min_com_margin_m", "max_tilt_deg")
+    on_ray = evaluate(folder, cache=False, workers=2)
+    assert [[e[k] for k in keys] for e in on_ray["episodes_rows"]] == [
+        [e[k] for k in keys] for e in r["episodes_rows"]]
+    assert set(on_ray["train_s"]) == set(r["train_s"])
     with pytest.raises(ConfigError, match="at least 2 subjects"):
         main(argparse.Namespace(data=str(folder / "Seq1_1.csv"), cv="subject", json_out=None,
                                 no_cache=True, seed=0))

@@ -73,6 +73,11 @@ def add_fight_eval_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE",
                    help="override a number field of RealFightConfig (before/after runs), e.g. "
                         "rest_s=1 person_min_var=0.03")
+    number(p, "--workers", "workers", type=int, default=None,
+           help="run the held-out subjects as Ray tasks on a local Ray of N CPUs (default: "
+                "one after the other in this process)")
+    p.add_argument("--address", default=None,
+                   help="run the held-out subjects as Ray tasks on this Ray cluster")
 
 
 def build_parser() -> argparse.ArgumentParser:
