@@ -200,6 +200,10 @@ def select_route(train: Sequence[TwoPartyRecording], base: RouteSettings,
             assert isinstance(lls, dict)
             fits[key] = (P, R, lls)
         P, R, lls = fits[key]
+        if c.span_frames not in lls:  # a candidate added later (step 4) with a new window
+            more = crossfit_logliks(train, P, R, c, spans=[c.span_frames])
+            assert isinstance(more, dict)
+            lls.update(more)
         return P, R, lls[c.span_frames]
 
     keys = sorted({k for g in grid for k in g})
