@@ -18,18 +18,47 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
+import ray
 from mimetic_robot.interaction_data import find_pair_lists, load_label_map, load_recordings
+from mimetic_scenarios.sweep import ray_session
 
 from mimetic.errors import ConfigError
-from mimetic.evaluation.interaction import evaluate_interaction, folds_by_group
+from mimetic.evaluation.interaction import (
+    FoldMap,
+    evaluate_interaction,
+    folds_by_group,
+    serial_folds,
+)
 from mimetic.evaluation.interaction_report import format_interaction_report
 from mimetic.evaluation.interaction_route import RouteSettings
 from mimetic.outputs import write_json
 from mimetic.progress import progress
 
-__all__ = ["main", "run"]
+__all__ = ["main", "run", "ray_folds"]
+
+
+def ray_folds(workers: int | None, address: str | None) -> FoldMap:
+    """A :data:`~mimetic.evaluation.interaction.FoldMap` that runs each fold as a Ray task
+    (a local Ray of ``workers`` CPUs, or the cluster at ``address``)."""
+
+    def run(fn: Callable[..., dict[str, Any]], args: Sequence[tuple[Any, ...]],
+            on_fold: Callable[[int, int, str], None] | None) -> list[dict[str, Any]]:
+        with ray_session(address, workers):
+            task = ray.remote(num_cpus=1)(fn)
+            refs = [task.remote(*a) for a in args]
+            names = {r: a[1][0] for r, a in zip(refs, args, strict=True)}
+            pending = list(refs)
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                if on_fold is not None:
+                    on_fold(len(refs) - len(pending), len(refs), names[ready[0]])
+            return list(ray.get(refs))
+
+    return run
 
 
 def _check_args(args: argparse.Namespace) -> str:
@@ -69,8 +98,12 @@ def run(args: argparse.Namespace) -> dict:
     t_load = time.perf_counter() - t0
     bar = progress(total=len(folds), desc="eval interaction: folds", unit="fold")
     try:
+        workers, address = getattr(args, "workers", None), getattr(args, "address", None)
+        fold_map = (serial_folds if workers is None and address is None
+                    else ray_folds(workers, address))
         result = evaluate_interaction(folds, settings=RouteSettings(), seed=int(args.seed),
-                                      cv=cv, on_fold=lambda k, n, name: bar.update(1))
+                                      cv=cv, on_fold=lambda k, n, name: bar.update(1),
+                                      map_folds=fold_map)
     finally:
         bar.close()
     result["timing_s"]["load_and_retarget"] = t_load

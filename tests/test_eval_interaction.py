@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import _require_dataset
+from mimetic_benchmarks.interaction_eval import ray_folds
 from mimetic_robot.interaction_data import class_name, load_label_map, load_recordings
 
 from mimetic.cli import main as cli_main
@@ -347,3 +348,14 @@ def test_a_one_frame_window_scores_each_frame_alone():
     assert np.allclose(ll, want)
     # and a longer window is not the same thing
     assert not np.allclose(causal_loglik(route.person.bank, x, 4), want)
+
+
+def test_folds_as_ray_tasks_give_the_same_result(sbu, tmp_path):
+    lst = tmp_path / "l.txt"
+    lst.write_text("\n".join(_pairs(sbu, SETS)))
+    folds = folds_by_group(load_recordings([lst]))
+    here = evaluate_interaction(folds)
+    on_ray = evaluate_interaction(folds, map_folds=ray_folds(2, None))
+    assert on_ray["sequences"] == here["sequences"]
+    assert on_ray["per_fold"] == here["per_fold"]
+    assert (on_ray["accuracy"], on_ray["reply_dtw"]) == (here["accuracy"], here["reply_dtw"])

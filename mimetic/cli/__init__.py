@@ -162,6 +162,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pair lists to test on")
     p.add_argument("--label-map", default=None, metavar="FILE",
                    help="YAML mapping class names / folder numbers of one dataset onto another's")
+    number(p, "--workers", "workers", type=int, default=None,
+           help="run the folds as Ray tasks on a local Ray of N CPUs (default: one after the "
+                "other in this process; the same figures)")
+    p.add_argument("--address", default=None,
+                   help="run the folds as Ray tasks on this Ray cluster")
     _add_json(p, inputs=("data", "train", "test", "label_map"))
     p.add_argument("--no-cache", action="store_true",
                    help="retarget mocap data afresh (bypass $MIMETIC_CACHE)")

@@ -84,7 +84,8 @@ from mimetic.evaluation.interaction_select import (
 )
 from mimetic.interaction.relation import TwoPartyRecording
 
-__all__ = ["FRACTIONS", "Fold", "folds_by_group", "evaluate_interaction"]
+__all__ = ["FRACTIONS", "Fold", "FoldMap", "folds_by_group", "evaluate_fold",
+           "serial_folds", "evaluate_interaction"]
 
 #: Observed fractions of ``accuracy_at``.
 FRACTIONS = (0.25, 0.5, 0.75)
@@ -210,6 +211,65 @@ def _reply_figures(rows: Sequence[dict[str, Any]], method: str, labels: Sequence
     return out
 
 
+def evaluate_fold(k: int, fold: Fold, settings: RouteSettings,
+                  grid: Sequence[Mapping[str, Any]] = DEFAULT_GRID,
+                  select_folds: int = SELECT_FOLDS, seed: int = 0) -> dict[str, Any]:
+    """One fold of :func:`evaluate_interaction` (the ``k``-th; a task of its own when the
+    folds run in parallel): select and train on ``fold``'s training recordings, test on its
+    test recordings. Returns ``rows`` (one per test recording of a known class),
+    ``unknown`` and the fold's ``per_fold`` entry.
+
+    Raises:
+        ConfigError: fewer than 2 training classes or no test recording.
+    """
+    name, train, test = fold
+    st = settings
+    if not test:
+        raise ConfigError(f"fold {name!r} has no test recording", field="--test")
+    fst = with_states(st, train)
+    S = int(fst.n_states or 2)
+    route, sel = select_route(train, fst, np.random.default_rng([seed, k]), grid=grid,
+                              inner_folds=select_folds)
+    known = set(route.classes)
+    plain = {f"{c}{sfx}": HMMClassifier(_by_class(train, obs), S, st.n_iter,
+                                        rel_var_floor=fl)
+             for c, obs in (("both", _both_obs), ("person", TwoPartyRecording.actor_obs))
+             for sfx, fl in (("", 0.0), ("_floor", PLAIN_VAR_FLOOR))}
+    reply_clf = HMMClassifier(_by_class(train, real_reply), S, st.n_iter,
+                              rel_var_floor=REPLY_VAR_FLOOR)
+    cm = ClassMeanReply(train, st.gen_frames)
+    rows, unknown = [], []
+    for rec in test:
+        if rec.label not in known:
+            unknown.append({"name": rec.name, "label": rec.label, "fold": name,
+                            "predicted": route.classify(route.observed(rec))})
+            continue
+        row = _test_one(rec, route, plain, reply_clf, cm, train)
+        row["fold"] = name
+        rows.append(row)
+    entry = {"fold": name, "n_test": len(rows), "accuracy": _accuracy(rows, "observed"),
+             "closed_loop": _accuracy(rows, "closed_loop"),
+             "plain_both": _accuracy(rows, "plain_both"), **sel}
+    return {"rows": rows, "unknown": unknown, "per_fold": entry}
+
+
+#: ``map_folds(fn, args)``: ``[fn(*a) for a in args]``, in order (maybe in parallel).
+FoldMap = Callable[[Callable[..., dict[str, Any]], Sequence[tuple[Any, ...]],
+                    Callable[[int, int, str], None] | None], list[dict[str, Any]]]
+
+
+def serial_folds(fn: Callable[..., dict[str, Any]], args: Sequence[tuple[Any, ...]],
+                 on_fold: Callable[[int, int, str], None] | None = None
+                 ) -> list[dict[str, Any]]:
+    """The default :data:`FoldMap`: one fold after the other in this process."""
+    out = []
+    for i, a in enumerate(args):
+        out.append(fn(*a))
+        if on_fold is not None:
+            on_fold(i + 1, len(args), a[1][0])
+    return out
+
+
 def evaluate_interaction(
     folds: Sequence[Fold],
     *,
@@ -219,6 +279,7 @@ def evaluate_interaction(
     seed: int = 0,
     cv: str = "sets",
     on_fold: Callable[[int, int, str], None] | None = None,
+    map_folds: FoldMap = serial_folds,
 ) -> dict[str, Any]:
     """Run the evaluation over ``folds`` and return the JSON-ready result (module doc).
 
@@ -233,47 +294,24 @@ def evaluate_interaction(
         seed: seed of the triple averaging (meta and robot generation).
         cv: name of the cross-validation, for the report.
         on_fold: called as ``on_fold(done, total, name)`` after each fold (progress).
+        map_folds: how the folds (:func:`evaluate_fold`) are run: :func:`serial_folds`, or
+            e.g. one Ray task each (``mimetic eval interaction --workers``); the result is
+            the same.
 
     Raises:
         ConfigError: a fold with fewer than 2 training classes or no test recording.
     """
     st = settings or RouteSettings()
     t0 = time.perf_counter()
-    rows: list[dict[str, Any]] = []
-    unknown: list[dict[str, Any]] = []
-    per_fold: list[dict[str, Any]] = []
-    for k, (name, train, test) in enumerate(folds):
+    for name, _, test in folds:  # before any work
         if not test:
             raise ConfigError(f"fold {name!r} has no test recording", field="--test")
-        fst = with_states(st, train)
-        S = int(fst.n_states or 2)
-        route, sel = select_route(train, fst, np.random.default_rng([seed, k]), grid=grid,
-                                  inner_folds=select_folds)
-        known = set(route.classes)
-
-        plain = {f"{k}{sfx}": HMMClassifier(_by_class(train, obs), S, st.n_iter,
-                                            rel_var_floor=fl)
-                 for k, obs in (("both", _both_obs), ("person", TwoPartyRecording.actor_obs))
-                 for sfx, fl in (("", 0.0), ("_floor", PLAIN_VAR_FLOOR))}
-        reply_clf = HMMClassifier(_by_class(train, real_reply), S, st.n_iter,
-                                  rel_var_floor=REPLY_VAR_FLOOR)
-        cm = ClassMeanReply(train, st.gen_frames)
-        fold_rows = []
-        for rec in test:
-            if rec.label not in known:
-                unknown.append({"name": rec.name, "label": rec.label, "fold": name,
-                                "predicted": route.classify(route.observed(rec))})
-                continue
-            row = _test_one(rec, route, plain, reply_clf, cm, train)
-            row["fold"] = name
-            fold_rows.append(row)
-        rows.extend(fold_rows)
-        per_fold.append({"fold": name, "n_test": len(fold_rows),
-                         "accuracy": _accuracy(fold_rows, "observed"),
-                         "closed_loop": _accuracy(fold_rows, "closed_loop"),
-                         "plain_both": _accuracy(fold_rows, "plain_both"), **sel})
-        if on_fold is not None:
-            on_fold(k + 1, len(folds), name)
+    done = map_folds(evaluate_fold,
+                     [(k, tuple(f), st, tuple(grid), select_folds, seed)
+                      for k, f in enumerate(folds)], on_fold)
+    rows = [r for d in done for r in d["rows"]]
+    unknown = [u for d in done for u in d["unknown"]]
+    per_fold = [d["per_fold"] for d in done]
     labels = sorted({r["label"] for r in rows} | {c for r in rows for c in (
         r["observed"]["1.0"], r["closed_loop"]["1.0"], r["closed_loop_other"]["1.0"],
         r["plain_both"]["1.0"],
