@@ -333,6 +333,8 @@ def test_the_proto_variance_floor_reaches_the_route_and_gets_its_own_proto_space
     _, rep = select_route(train, st, np.random.default_rng(0),
                           grid=[{}, {"temperature": 9.0}, {"proto_var_floor": 0.5}])
     assert rep["proto_fits"] == 2 and len(rep["scores"]) >= 3
+    with pytest.raises(ConfigError, match="proto_var_floor"):
+        RouteSettings(proto_var_floor=-0.1)
 
 
 def test_a_one_frame_window_scores_each_frame_alone():

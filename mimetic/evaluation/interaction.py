@@ -253,7 +253,8 @@ def evaluate_fold(k: int, fold: Fold, settings: RouteSettings,
     return {"rows": rows, "unknown": unknown, "per_fold": entry}
 
 
-#: ``map_folds(fn, args)``: ``[fn(*a) for a in args]``, in order (maybe in parallel).
+#: ``map_folds(fn, args, on_fold)``: ``[fn(*a) for a in args]`` in order (maybe in parallel),
+#: calling ``on_fold(done, total, fold name)`` as folds finish.
 FoldMap = Callable[[Callable[..., dict[str, Any]], Sequence[tuple[Any, ...]],
                     Callable[[int, int, str], None] | None], list[dict[str, Any]]]
 

@@ -134,6 +134,9 @@ class RouteSettings:
         if self.reply not in REPLY_MODES:
             raise ConfigError(f"reply must be one of {REPLY_MODES}, got {self.reply!r}",
                               field="reply")
+        if not (np.isfinite(self.proto_var_floor) and self.proto_var_floor >= 0.0):
+            raise ConfigError(f"must be a fraction >= 0, got {self.proto_var_floor!r}",
+                              field="proto_var_floor")
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready copy."""
