@@ -159,11 +159,8 @@ def subject_rows(subj: str, strikes: Sequence[Any], idles: Sequence[Any], cfg: R
                  spec: FightSpec, max_per_subject: int | None = None,
                  tell: Callable[[int, int], None] | None = None
                  ) -> tuple[list[dict[str, Any]], float]:
-    """One fold: train without ``subj``, then fight each of its strikes (one Ray task).
-
-    Returns:
-        ``(rows, train_s)``: one row per episode (:func:`run_episode`), training time [s].
-    """
+    """One fold (a Ray task): train without ``subj``, then fight each of its strikes. Returns
+    ``(rows, train_s)``: a row per episode (:func:`run_episode`), the training time [s]."""
     t1 = time.perf_counter()
     model = train_real_model([s for s in strikes if s.subject != subj],
                              [s for s in idles if s.subject != subj], cfg)
@@ -198,9 +195,8 @@ def evaluate(data: str | Path, *, cfg: RealFightConfig | None = None,
             spread over the subject's strikes.
         cache: use the retargeting cache.
         progress: ``f(stage, fraction done)``.
-        workers, address: run the folds as Ray tasks, one per held-out subject, on a local
-            Ray of ``workers`` CPUs or on the cluster at ``address`` (both None: in this
-            process, one after the other). The rows are the same either way.
+        workers, address: one Ray task per held-out subject, on a local Ray of ``workers``
+            CPUs or the cluster at ``address`` (both None: in this process); the same rows.
     """
     cfg = RealFightConfig() if cfg is None else cfg
     spec = fight_spec() if spec is None else spec
@@ -389,6 +385,10 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"unknown --cv {args.cv!r}: expected subject", field="--cv")
     cfg = _config(args)
     clips = getattr(args, "clips", None)
+    if (getattr(args, "workers", None) or getattr(args, "address", None)) and (
+            clips or getattr(args, "save_model", None)):
+        raise ConfigError("--workers / --address: the held-out subjects of --cv subject as Ray "
+                          "tasks; not with --clips or --save-model", field="--workers")
     cache = not getattr(args, "no_cache", False)
     if getattr(args, "save_model", None):
         force = bool(getattr(args, "force", False))

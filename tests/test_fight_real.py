@@ -243,6 +243,7 @@ def test_eval_fight_options_through_the_command_line(dataset: Callable[[str], Pa
         (["--set", "bogus=1"], "RealFightConfig has no number field 'bogus'"),
         (["--max-per-subject", "0"], "--max-per-subject"),
         (["--save-model", str(taken)], "--save-model"),
+        (["--workers", "2", "--save-model", str(tmp_path / "m")], "not with --clips or --save"),
     ):
         assert cli_main(["-q", "eval", "fight", "--data", str(folder), *argv]) == 2, argv
         assert message in capsys.readouterr().err, argv
