@@ -13,7 +13,7 @@ recovery (triggers, steps, unrecovered) and the stability figures (falls, self-c
 joint-limit violations, NaN, the worst CoM margin). ``hold`` is the baseline robot that only
 holds its guard. Every fight is a Ray task (a local Ray with
 ``--workers`` CPUs, or an existing cluster with ``--address``;
-:func:`mimetic_scenarios.sweep.ray_session`); the model is trained once and shared with the
+:func:`mimetic_scenarios.sweep.ray_map`); the model is trained once and shared with the
 workers through Ray's object store. About 3 s of CPU per 30 s fight; the per-fight real-time
 factor and decision times are those of a worker sharing the machine.
 """
@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import ray
 from mimetic_control.config import ControllerConfig
 from mimetic_control.loop import Push
 from mimetic_scenarios.build import controller_config, make_pushes
@@ -35,7 +34,7 @@ from mimetic_scenarios.fight.config import FightSpec
 from mimetic_scenarios.fight.run import fight_model, run_fight
 from mimetic_scenarios.fight.session import push_summary
 from mimetic_scenarios.schema import SCENARIO_DIR, ScenarioSpec, load_scenario
-from mimetic_scenarios.sweep import ray_session
+from mimetic_scenarios.sweep import ray_map
 
 from mimetic.errors import ConfigError
 from mimetic.interaction.model import InteractionModel
@@ -50,7 +49,7 @@ FIGHT_FIELDS = ("fell", "fall_time_s", "self_contacts", "joint_limit_violations"
                 "pushes")
 
 
-def _fight(fight: FightSpec, seed: int, duration: float, model: InteractionModel,
+def _fight(model: InteractionModel, fight: FightSpec, seed: int, duration: float,
            pushes: list[Push], cfg: ControllerConfig) -> dict[str, Any]:
     """One fight in the closed loop (what a Ray task runs): its metrics."""
     return run_fight(fight, seed, duration, cfg, model=model, pushes=pushes).metrics
@@ -86,12 +85,10 @@ def evaluate(seeds: int, strategies: tuple[str, ...], *, duration: float = 30.0,
     out: dict[str, Any] = {"scenario": spec.name, "seeds": seeds, "duration_s": duration,
                            "pushes": len(pushes), "strategies": {},
                            "train_s": round(time.perf_counter() - t0, 1)}
-    with ray_session(address, workers):
-        shared = ray.put(model)
-        task = ray.remote(num_cpus=1)(_fight)
-        refs = {name: [task.remote(replace(fight, strategy=name), s, duration, shared, pushes,
-                                   cfg) for s in range(seeds)] for name in strategies}
-        fights = {name: ray.get(r) for name, r in refs.items()}
+    done = ray_map(_fight, [(replace(fight, strategy=name), s, duration, pushes, cfg)
+                            for name in strategies for s in range(seeds)],
+                   shared=(model,), workers=workers, address=address)
+    fights = {name: done[i * seeds:(i + 1) * seeds] for i, name in enumerate(strategies)}
     for name in strategies:
         rows = fights[name]
         per = [a for r in rows for a in r["per_attack"]]

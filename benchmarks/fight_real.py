@@ -41,7 +41,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import ray
 from mimetic_control.config import ControllerConfig, load_config
 from mimetic_robot.body_points import BodyPoints
 from mimetic_scenarios.fight.clips import (
@@ -64,7 +63,7 @@ from mimetic_scenarios.fight.real import (
 from mimetic_scenarios.fight.run import run_fight
 from mimetic_scenarios.fight.session import check_model_folder, progress_bar
 from mimetic_scenarios.schema import SCENARIO_DIR, load_scenario
-from mimetic_scenarios.sweep import ray_session
+from mimetic_scenarios.sweep import ray_map
 
 from mimetic.config import to_dict
 from mimetic.errors import ConfigError
@@ -155,7 +154,7 @@ def _confusion(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "matrix": [[cnt[(c, k)] for k in cols] for c in classes]}
 
 
-def subject_rows(subj: str, strikes: Sequence[Any], idles: Sequence[Any], cfg: RealFightConfig,
+def subject_rows(strikes: Sequence[Any], idles: Sequence[Any], subj: str, cfg: RealFightConfig,
                  spec: FightSpec, max_per_subject: int | None = None,
                  tell: Callable[[int, int], None] | None = None
                  ) -> tuple[list[dict[str, Any]], float]:
@@ -216,22 +215,14 @@ def evaluate(data: str | Path, *, cfg: RealFightConfig | None = None,
     if workers is None and address is None:
         for i, subj in enumerate(chosen):
             tell(f"{subj}: training", i / len(chosen))
-            folds.append(subject_rows(subj, strikes, idles, cfg, spec, max_per_subject,
+            folds.append(subject_rows(strikes, idles, subj, cfg, spec, max_per_subject,
                                       lambda j, n, i=i, subj=subj: tell(
                                           f"{subj}: strike {j + 1}/{n}",
                                           (i + (j + 1) / n) / len(chosen))))
     else:
-        with ray_session(address, workers):
-            task = ray.remote(num_cpus=1)(subject_rows)
-            s_ref, i_ref = ray.put(strikes), ray.put(idles)
-            refs = [task.remote(subj, s_ref, i_ref, cfg, spec, max_per_subject)
-                    for subj in chosen]
-            pending = list(refs)
-            while pending:
-                _, pending = ray.wait(pending, num_returns=1)
-                tell(f"{len(chosen) - len(pending)}/{len(chosen)} subjects",
-                     1.0 - len(pending) / len(chosen))
-            folds = ray.get(refs)
+        folds = ray_map(subject_rows, [(subj, cfg, spec, max_per_subject) for subj in chosen],
+                        shared=(strikes, idles), workers=workers, address=address,
+                        on_done=lambda k, n, i: tell(f"{k}/{n} subjects", k / n))
     rows = [r for fold_rows, _ in folds for r in fold_rows]
     train_s = {subj: t for subj, (_, t) in zip(chosen, folds, strict=True)}
     tell("done", 1.0)

@@ -22,9 +22,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import ray
 from mimetic_robot.interaction_data import find_pair_lists, load_label_map, load_recordings
-from mimetic_scenarios.sweep import ray_session
+from mimetic_scenarios.sweep import ray_map
 
 from mimetic.errors import ConfigError
 from mimetic.evaluation.interaction import (
@@ -43,20 +42,13 @@ __all__ = ["main", "run", "ray_folds"]
 
 def ray_folds(workers: int | None, address: str | None) -> FoldMap:
     """A :data:`~mimetic.evaluation.interaction.FoldMap` that runs each fold as a Ray task
-    (a local Ray of ``workers`` CPUs, or the cluster at ``address``)."""
+    (:func:`~mimetic_scenarios.sweep.ray_map`: a local Ray of ``workers`` CPUs, or the
+    cluster at ``address``)."""
 
     def run(fn: Callable[..., dict[str, Any]], args: Sequence[tuple[Any, ...]],
             on_fold: Callable[[int, int, str], None] | None) -> list[dict[str, Any]]:
-        with ray_session(address, workers):
-            task = ray.remote(num_cpus=1)(fn)
-            refs = [task.remote(*a) for a in args]
-            names = {r: a[1][0] for r, a in zip(refs, args, strict=True)}
-            pending = list(refs)
-            while pending:
-                ready, pending = ray.wait(pending, num_returns=1)
-                if on_fold is not None:
-                    on_fold(len(refs) - len(pending), len(refs), names[ready[0]])
-            return list(ray.get(refs))
+        done = None if on_fold is None else (lambda k, n, i: on_fold(k, n, args[i][1][0]))
+        return ray_map(fn, args, workers=workers, address=address, on_done=done)
 
     return run
 

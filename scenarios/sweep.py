@@ -54,7 +54,8 @@ try:  # the `cluster` extra (ray.tune and Optuna are imported by the tune mode o
 except ImportError:  # pragma: no cover - reported by run_sweep() with the install command
     ray = None
 
-__all__ = ["SWEEP_DIR", "RunStore", "main", "plan", "resolve_sweep_path", "run_sweep"]
+__all__ = ["SWEEP_DIR", "RunStore", "main", "plan", "ray_map", "ray_session",
+           "resolve_sweep_path", "run_sweep"]
 
 Scenarios = list[tuple[str, ScenarioSpec, ControllerConfig]]
 #: the packaged example sweeps (``tiny``, ``balance_gains``, ``random_gains``, ``push_limit_tune``)
@@ -148,6 +149,25 @@ def ray_session(address: str | None, workers: int | None) -> Iterator[int]:
     finally:
         if own:
             ray.shutdown()
+
+
+def ray_map(fn: Callable[..., Any], args: Sequence[Sequence[Any]], *,
+            shared: Sequence[Any] = (), workers: int | None = None, address: str | None = None,
+            on_done: Callable[[int, int, int], None] | None = None) -> list[Any]:
+    """``[fn(*shared, *a) for a in args]`` as Ray tasks of one CPU each (:func:`ray_session`),
+    in the order of ``args``; ``shared`` is put in the object store once for all tasks, and
+    ``on_done(done, total, index)`` is called as each task finishes."""
+    with ray_session(address, workers):
+        task = ray.remote(num_cpus=1)(fn)
+        common = [ray.put(x) for x in shared]
+        refs = [task.remote(*common, *a) for a in args]
+        index = {r: i for i, r in enumerate(refs)}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            if on_done is not None:
+                on_done(len(refs) - len(pending), len(refs), index[ready[0]])
+        return list(ray.get(refs))
 
 
 def _run_tasks(jobs: Sequence[Job], store: RunStore, limit: int,

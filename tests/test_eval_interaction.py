@@ -16,7 +16,7 @@ from mimetic_robot.interaction_data import class_name, load_label_map, load_reco
 
 from mimetic.cli import main as cli_main
 from mimetic.errors import ConfigError, DataFormatError
-from mimetic.evaluation.interaction import evaluate_interaction, folds_by_group
+from mimetic.evaluation.interaction import evaluate_interaction, folds_by_group, serial_folds
 from mimetic.evaluation.interaction_reply import dtw_rms
 from mimetic.evaluation.interaction_route import (
     RouteSettings,
@@ -361,3 +361,18 @@ def test_folds_as_ray_tasks_give_the_same_result(sbu, tmp_path):
     assert on_ray["sequences"] == here["sequences"]
     assert on_ray["per_fold"] == here["per_fold"]
     assert (on_ray["accuracy"], on_ray["reply_dtw"]) == (here["accuracy"], here["reply_dtw"])
+
+
+def test_a_fold_without_test_recordings_is_refused_before_any_work():
+    rng = np.random.default_rng(14)
+    train = [_synthetic_recording(rng, c, f"g{g}", 0) for g in range(2) for c in range(3)]
+    calls = []
+
+    def counting(fn, args, on_fold):
+        calls.append(len(args))
+        return serial_folds(fn, args, on_fold)
+
+    with pytest.raises(ConfigError, match="fold 'empty' has no test recording"):
+        evaluate_interaction([("full", train, train[:1]), ("empty", train, [])],
+                             map_folds=counting)
+    assert calls == []  # no fold was trained

@@ -217,27 +217,25 @@ def evaluate_fold(k: int, fold: Fold, settings: RouteSettings,
     """One fold of :func:`evaluate_interaction` (the ``k``-th; a task of its own when the
     folds run in parallel): select and train on ``fold``'s training recordings, test on its
     test recordings. Returns ``rows`` (one per test recording of a known class),
-    ``unknown`` and the fold's ``per_fold`` entry.
+    ``unknown`` and the fold's ``per_fold`` entry (:func:`evaluate_interaction` has checked
+    that the fold has test recordings).
 
     Raises:
-        ConfigError: fewer than 2 training classes or no test recording.
+        ConfigError: fewer than 2 training classes.
     """
     name, train, test = fold
-    st = settings
-    if not test:
-        raise ConfigError(f"fold {name!r} has no test recording", field="--test")
-    fst = with_states(st, train)
+    fst = with_states(settings, train)
     S = int(fst.n_states or 2)
     route, sel = select_route(train, fst, np.random.default_rng([seed, k]), grid=grid,
                               inner_folds=select_folds)
     known = set(route.classes)
-    plain = {f"{c}{sfx}": HMMClassifier(_by_class(train, obs), S, st.n_iter,
+    plain = {f"{c}{sfx}": HMMClassifier(_by_class(train, obs), S, settings.n_iter,
                                         rel_var_floor=fl)
              for c, obs in (("both", _both_obs), ("person", TwoPartyRecording.actor_obs))
              for sfx, fl in (("", 0.0), ("_floor", PLAIN_VAR_FLOOR))}
-    reply_clf = HMMClassifier(_by_class(train, real_reply), S, st.n_iter,
+    reply_clf = HMMClassifier(_by_class(train, real_reply), S, settings.n_iter,
                               rel_var_floor=REPLY_VAR_FLOOR)
-    cm = ClassMeanReply(train, st.gen_frames)
+    cm = ClassMeanReply(train, settings.gen_frames)
     rows, unknown = [], []
     for rec in test:
         if rec.label not in known:
